@@ -1,0 +1,112 @@
+"""What several subcommands share: turning IN into a Loaded, and the printed summary."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import quaternion as quat
+from .. import scenarios
+from ..io import Loaded, read
+from ..trial import InputError
+
+__all__ = ["load_input", "from_scenario", "add_input_options", "read_options", "summary", "progress_factory"]
+
+
+def from_scenario(name: str, **params: Any) -> Loaded:
+    """A scenario as a Loaded (trial, initial state, exact truth, gravity in meta)."""
+    sc = scenarios.get(name, **params)
+    return Loaded(
+        trial=sc.trial,
+        initial=sc.initial,
+        truth=sc.truth,
+        meta={"source": f"scenario:{sc.name}", "scenario": sc.name, "params": sc.params,
+              "gravity_m_s2": sc.gravity.tolist(), "description": sc.description},
+    )
+
+
+def load_input(spec: str, **read_opts: Any) -> Loaded:
+    """IN as given on the command line: a CSV or MCAP path, or a scenario name.
+
+    Raises :class:`InputError` saying which of the three it tried.
+    """
+    p = Path(spec)
+    if p.exists():
+        return read(p, **read_opts)
+    try:
+        return from_scenario(spec)
+    except KeyError:
+        pass
+    raise InputError(
+        f"{spec}: no such file, and not a scenario name (scenarios: {', '.join(scenarios.NAMES)})"
+    )
+
+
+def add_input_options(p: argparse.ArgumentParser) -> None:
+    """Options every command that reads IN understands."""
+    g = p.add_argument_group("input")
+    g.add_argument("--units", default=None, metavar="Q=UNIT[,Q=UNIT]",
+                   help="units of CSV columns whose header has none, e.g. 'gyro=deg/s,accel=g,time=ms'")
+    g.add_argument("--accel-kind", choices=("specific_force", "kinematic"), default=None,
+                   help="what the acceleration columns of a CSV mean (default specific_force)")
+    g.add_argument("--topic", default=None, help="MCAP: IMU topic to read when there are several")
+
+
+def read_options(args: argparse.Namespace, spec: str) -> dict[str, Any]:
+    """Reader keyword arguments from the parsed input options, for the file type of ``spec``."""
+    suffix = Path(spec).suffix.lower()
+    opts: dict[str, Any] = {}
+    if suffix == ".csv":
+        if getattr(args, "units", None):
+            opts["units"] = dict(kv.split("=", 1) for kv in args.units.split(","))
+        if getattr(args, "accel_kind", None):
+            opts["accel_kind"] = args.accel_kind
+    elif suffix == ".mcap" and getattr(args, "topic", None):
+        opts["topic"] = args.topic
+    return opts
+
+
+def progress_factory(n_samples: int, quiet: bool = False):
+    """tqdm on stderr for long runs (≥ 200k samples) when stderr is a terminal, else None."""
+    if quiet or n_samples < 200_000 or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return lambda it, **kw: tqdm(it, file=sys.stderr, **kw)
+
+
+def summary(loaded: Loaded, rec: Any, seq: str = "ZYX") -> str:
+    """A human summary of a reconstruction (and its error against truth, if known)."""
+    tr = loaded.trial
+    lines = [
+        f"trial      {tr.name or loaded.meta.get('source', '?')}: {tr.n} samples, "
+        f"{tr.duration:.4g} s at {tr.rate_hz:.6g} Hz{'' if tr.is_uniform else ' (irregular)'}",
+        f"inputs     accel ({tr.accel_kind})"
+        + (", gyro" if tr.gyro is not None else "")
+        + (", angular accel" if tr.angular_accel is not None else "")
+        + (", magnetometer" if tr.magnetometer is not None else ""),
+        f"method     {rec.method}, gravity {np.round(rec.gravity, 5).tolist()} m/s^2",
+    ]
+    e = np.degrees(rec.euler(seq)[-1])
+    lines += [
+        f"final      position {np.array2string(rec.position[-1], precision=4)} m, "
+        f"velocity {np.array2string(rec.velocity[-1], precision=4)} m/s",
+        f"           euler {seq} {np.array2string(e, precision=3)} deg, "
+        f"|q| - 1 = {rec.quaternion_norm[-1] - 1:.2e}",
+        f"extremes   max |a| {np.linalg.norm(rec.acceleration, axis=1).max():.4g} m/s^2, "
+        f"max |omega| {np.linalg.norm(rec.angular_velocity, axis=1).max():.4g} rad/s, "
+        f"min distance to {seq} gimbal lock {np.degrees(rec.singularity_distance(seq).min()):.3g} deg",
+    ]
+    truth = loaded.truth
+    if truth is not None and truth.time.shape == rec.time.shape:
+        att = quat.angle_between(rec.quaternion, truth.quaternion)
+        lines.append(
+            f"vs truth   max attitude error {att.max():.3e} rad, max position error "
+            f"{np.linalg.norm(rec.position - truth.position, axis=1).max():.3e} m, max velocity error "
+            f"{np.linalg.norm(rec.velocity - truth.velocity, axis=1).max():.3e} m/s"
+        )
+    return "\n".join(lines)

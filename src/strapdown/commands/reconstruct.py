@@ -1,0 +1,115 @@
+"""``strapdown reconstruct IN [-o OUT]``: run the engine on a CSV, an MCAP or a scenario."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from ..euler import SEQUENCES
+from ..io import write
+from ..reconstruct import DEFAULT_GRAVITY, reconstruct
+from ..trial import InitialState, InputError
+from .common import add_input_options, load_input, progress_factory, read_options, summary
+
+
+def _floats(n: int):
+    def parse(s: str):
+        try:
+            v = [float(x) for x in s.replace(",", " ").split()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {n} numbers, got {s!r}") from None
+        if len(v) != n:
+            raise argparse.ArgumentTypeError(f"expected {n} numbers, got {len(v)} in {s!r}")
+        return v
+
+    return parse
+
+
+def add_engine_options(p: argparse.ArgumentParser) -> None:
+    """Method, initial state, gravity and real-data aids (shared with the viewers)."""
+    g = p.add_argument_group("reconstruction")
+    g.add_argument("--method", choices=("magnus4", "rk4", "becker"), default="magnus4")
+    g.add_argument("--euler-seq", default="ZYX", choices=SEQUENCES, metavar="SEQ",
+                   help="Euler sequence, scipy style: upper case intrinsic, lower case extrinsic (default ZYX)")
+    g.add_argument("--gravity", type=_floats(3), default=None, metavar="'GX GY GZ'",
+                   help="inertial gravity vector in m/s^2 (default 0 0 -9.80665, z up)")
+    g.add_argument("--no-gravity", action="store_true", help="gravity (0, 0, 0)")
+    g.add_argument("--p0", type=_floats(3), default=None, metavar="'X Y Z'", help="initial position, m")
+    g.add_argument("--v0", type=_floats(3), default=None, metavar="'VX VY VZ'", help="initial velocity, m/s")
+    g.add_argument("--q0", type=_floats(4), default=None, metavar="'W X Y Z'",
+                   help="initial orientation quaternion, scalar first, body -> inertial")
+    g.add_argument("--omega0", type=_floats(3), default=None, metavar="'WX WY WZ'",
+                   help="initial body angular velocity, rad/s (angular-acceleration input)")
+    g.add_argument("--rest", default=None, metavar="auto|T0,T1",
+                   help="rest window in s for --gyro-bias rest and --level ('auto': detect at the start)")
+    g.add_argument("--gyro-bias", default=None, metavar="rest|'BX BY BZ'",
+                   help="subtract a gyro bias: 'rest' (mean over the rest window) or a vector in rad/s")
+    g.add_argument("--level", action="store_true", help="initial roll and pitch from gravity at rest")
+    g.add_argument("--alpha-window", type=float, default=None, metavar="S",
+                   help="smoothing window (s) of the angular-acceleration derivative (default: none)")
+
+
+def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]:
+    """Initial state and reconstruct() keyword arguments from options and the file's own settings."""
+    init = loaded.initial
+    changes = {}
+    for opt, field in (("p0", "position"), ("v0", "velocity"), ("q0", "orientation"), ("omega0", "angular_velocity")):
+        v = getattr(args, opt, None)
+        if v is not None:
+            changes[field] = v
+    if changes:
+        init = init.with_(**changes)
+    if args.no_gravity:
+        gravity = (0.0, 0.0, 0.0)
+    elif args.gravity is not None:
+        gravity = tuple(args.gravity)
+    else:
+        gravity = tuple(loaded.meta.get("gravity_m_s2", DEFAULT_GRAVITY))
+    rest = args.rest
+    if rest is not None and rest != "auto":
+        try:
+            a, b = (float(x) for x in rest.split(","))
+        except ValueError:
+            raise InputError(f"--rest must be 'auto' or 'T0,T1' in seconds, got {rest!r}") from None
+        rest = (a, b)
+    bias = args.gyro_bias
+    if bias is not None and bias != "rest":
+        bias = _floats(3)(bias)
+    kw = dict(method=args.method, gravity=gravity, alpha_window=args.alpha_window, gyro_bias=bias,
+              rest=rest, level_from_rest=args.level)
+    return init, kw
+
+
+def run(args: argparse.Namespace) -> int:
+    loaded = load_input(args.input, **read_options(args, args.input))
+    if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
+        loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
+    init, kw = engine_kwargs(args, loaded)
+    rec = reconstruct(loaded.trial, init, **kw)
+    if not args.quiet:
+        print(summary(loaded, rec, args.euler_seq))
+    if args.output:
+        opts = {"euler_seq": args.euler_seq, "progress": progress_factory(rec.n, args.quiet)}
+        if str(args.output).lower().endswith(".mcap"):
+            opts.update(initial=rec.initial, truth=loaded.truth, meta={"source": loaded.meta.get("source")})
+        out = write(args.output, rec.trial, rec, **opts)
+        if not args.quiet:
+            print(f"wrote      {out}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "reconstruct",
+        help="reconstruct position and orientation from a CSV, an MCAP or a scenario",
+        description="Reconstruct inertial position, velocity, orientation (quaternion, DCM, Euler) and "
+        "angular rates from body-axis accelerometer and gyro (or angular-acceleration) samples.",
+    )
+    p.add_argument("input", metavar="IN", help="CSV or MCAP file, or a scenario name (coning, sculling, tumble, sled)")
+    p.add_argument("-o", "--output", metavar="OUT", help="write .csv or .mcap (raw + derived channels)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    add_input_options(p)
+    add_engine_options(p)
+    p.set_defaults(func=run)

@@ -1,0 +1,306 @@
+"""Euler angles, their analytic rates and accelerations, and Euler-angle integration.
+
+Sequences are scipy's: three letters from {x, y, z}; upper case is intrinsic
+(rotations about the moving body axes), lower case extrinsic (about fixed
+inertial axes).  For intrinsic ``"ABC"`` with angles (θ₁, θ₂, θ₃) the
+direction-cosine matrix (body → inertial) is::
+
+    C = R_A(θ₁) R_B(θ₂) R_C(θ₃)
+
+and extrinsic ``"abc"`` equals intrinsic ``"CBA"`` with the angles reversed.
+``"ZYX"`` is yaw, pitch, roll (aerospace), z up or down as your gravity says.
+
+Body angular velocity is linear in the angle rates, ``ω_b = J(θ) θ̇`` with the
+columns of J::
+
+    j₁ = R_C(θ₃)ᵀ R_B(θ₂)ᵀ e_A,   j₂ = R_C(θ₃)ᵀ e_B,   j₃ = e_C
+
+so ``θ̇ = J⁻¹ ω_b`` and ``θ̈ = J⁻¹ (α_b − J̇ θ̇)`` with
+``J̇ θ̇ = −θ̇₃ e_C × (θ̇₁ j₁ + θ̇₂ j₂) − θ̇₁ θ̇₂ (j₂ × j₁)``.  ``det J`` is ``±cos θ₂``
+for Tait–Bryan and ``±sin θ₂`` for proper Euler sequences: it vanishes at gimbal
+lock, where the rates are unbounded.  The distance to the singularity is
+``arcsin |det J|`` (rad): π/2 − |θ₂| for Tait–Bryan, min(θ₂, π − θ₂) for proper.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import quaternion as quat
+
+__all__ = [
+    "SEQUENCES",
+    "check_sequence",
+    "angles",
+    "rates",
+    "accelerations",
+    "singularity_distance",
+    "jacobian",
+    "to_quaternion",
+    "EulerIntegration",
+    "integrate",
+]
+
+_AX = {"x": 0, "y": 1, "z": 2}
+SEQUENCES = tuple(
+    s
+    for base in ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz")
+    for s in (base.upper(), base)
+)
+
+
+def check_sequence(seq: str) -> str:
+    """Validate a scipy Euler sequence string; raise ValueError naming it otherwise."""
+    if (
+        not isinstance(seq, str)
+        or len(seq) != 3
+        or not (seq.isupper() or seq.islower())
+        or any(c not in _AX for c in seq.lower())
+        or seq[0].lower() == seq[1].lower()
+        or seq[1].lower() == seq[2].lower()
+    ):
+        raise ValueError(
+            f"unknown Euler sequence {seq!r}: use 3 axes from xyz, no axis twice in a row, "
+            "upper case intrinsic or lower case extrinsic (e.g. 'ZYX', 'zxz')"
+        )
+    return seq
+
+
+def _intrinsic(seq: str) -> tuple[tuple[int, int, int], bool]:
+    """Axis indices of the equivalent intrinsic sequence and whether angles are reversed."""
+    check_sequence(seq)
+    if seq.isupper():
+        return tuple(_AX[c] for c in seq.lower()), False
+    return tuple(_AX[c] for c in seq[::-1]), True
+
+
+def angles(q: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+    """Euler angles (rad) of orientations q (N, 4) wxyz, shape (N, 3), in ``seq`` order.
+
+    Uses scipy's ``Rotation.as_euler``; at exact gimbal lock scipy sets the third
+    angle to zero (its warning is silenced here: :func:`singularity_distance`
+    reports lock explicitly).
+    """
+    check_sequence(seq)
+    q = np.asarray(q, dtype=float)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_quat(quat.to_xyzw(q.reshape(-1, 4))).as_euler(seq).reshape(q.shape[:-1] + (3,))
+
+
+def _unit(i: int, n: int) -> np.ndarray:
+    e = np.zeros((n, 3))
+    e[:, i] = 1.0
+    return e
+
+
+def _rot_t(axis: int, ang: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R_axis(ang)ᵀ v for arrays ang (N,), v (N, 3)."""
+    c, s = np.cos(ang), np.sin(ang)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    out = v.copy()
+    out[:, i] = c * v[:, i] + s * v[:, j]
+    out[:, j] = -s * v[:, i] + c * v[:, j]
+    return out
+
+
+def jacobian(theta: np.ndarray, seq: str = "ZYX") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Columns j₁, j₂, j₃ (each (N, 3)) of ``ω_b = J θ̇`` in the intrinsic form, and e_C.
+
+    ``theta`` is given in ``seq`` order; for extrinsic sequences the columns refer
+    to the reversed (intrinsic-equivalent) angle order.
+    """
+    (a, b, c), rev = _intrinsic(seq)
+    th = np.asarray(theta, dtype=float).reshape(-1, 3)
+    if rev:
+        th = th[:, ::-1]
+    n = th.shape[0]
+    e_c = _unit(c, n)
+    j2 = _rot_t(c, th[:, 2], _unit(b, n))
+    j1 = _rot_t(c, th[:, 2], _rot_t(b, th[:, 1], _unit(a, n)))
+    return j1, j2, e_c, e_c
+
+
+def _solve(j1, j2, j3, v):
+    """Solve [j1 j2 j3] x = v by Cramer's rule, vectorised."""
+    c23 = np.cross(j2, j3)
+    det = np.sum(j1 * c23, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.stack(
+            [np.sum(v * c23, axis=1), np.sum(v * np.cross(j3, j1), axis=1), np.sum(v * np.cross(j1, j2), axis=1)],
+            axis=1,
+        ) / det[:, None]
+    return x, det
+
+
+def rates(theta: np.ndarray, omega_body: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+    """Euler-angle rates θ̇ (rad/s), shape (N, 3), from angles and body rates ω_b (rad/s).
+
+    Analytic: ``θ̇ = J(θ)⁻¹ ω_b`` (see the module docstring).  Unbounded at
+    gimbal lock (inf/NaN where ``det J = 0`` exactly).
+    """
+    j1, j2, j3, _ = jacobian(theta, seq)
+    x, _ = _solve(j1, j2, j3, np.asarray(omega_body, dtype=float).reshape(-1, 3))
+    return x[:, ::-1] if _intrinsic(seq)[1] else x
+
+
+def accelerations(theta: np.ndarray, omega_body: np.ndarray, alpha_body: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+    """Euler-angle accelerations θ̈ (rad/s²), shape (N, 3).
+
+    ``θ̈ = J⁻¹ (α_b − J̇ θ̇)`` with ``J̇ θ̇ = −θ̇₃ e_C × (θ̇₁ j₁ + θ̇₂ j₂) − θ̇₁ θ̇₂ (j₂ × j₁)``.
+    """
+    j1, j2, j3, e_c = jacobian(theta, seq)
+    w = np.asarray(omega_body, dtype=float).reshape(-1, 3)
+    d, _ = _solve(j1, j2, j3, w)
+    with np.errstate(invalid="ignore", over="ignore"):  # inf/NaN exactly at lock, by design
+        jdot = -d[:, 2:3] * np.cross(e_c, d[:, 0:1] * j1 + d[:, 1:2] * j2) - (d[:, 0] * d[:, 1])[:, None] * np.cross(j2, j1)
+        x, _ = _solve(j1, j2, j3, np.asarray(alpha_body, dtype=float).reshape(-1, 3) - jdot)
+    return x[:, ::-1] if _intrinsic(seq)[1] else x
+
+
+def singularity_distance(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+    """Distance to gimbal lock (rad), shape (N,): ``arcsin |det J(θ)|``; 0 at lock."""
+    j1, j2, j3, _ = jacobian(theta, seq)
+    det = np.sum(j1 * np.cross(j2, j3), axis=1)
+    return np.arcsin(np.clip(np.abs(det), 0.0, 1.0))
+
+
+def to_quaternion(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+    """Unit quaternions (N, 4) wxyz of Euler angles (rad) in ``seq``."""
+    check_sequence(seq)
+    th = np.asarray(theta, dtype=float).reshape(-1, 3)
+    return quat.from_xyzw(Rotation.from_euler(seq, th).as_quat())
+
+
+@dataclass(frozen=True, eq=False)
+class EulerIntegration:
+    """Result of integrating Euler-angle rates (the path quaternions replace).
+
+    Attributes
+    ----------
+    time : (N,) s
+    seq : str
+    angles : (N, 3) rad, in ``seq`` order, not wrapped (they accumulate)
+    quaternion : (N, 4) wxyz, body → inertial, of those angles
+    singularity_distance : (N,) rad, of the integrated angles
+    singular : (N,) bool, where ``singularity_distance < threshold``
+    threshold : float, rad
+    """
+
+    time: np.ndarray
+    seq: str
+    angles: np.ndarray
+    quaternion: np.ndarray
+    singularity_distance: np.ndarray
+    singular: np.ndarray
+    threshold: float
+
+
+def integrate(
+    time: np.ndarray,
+    omega_body: np.ndarray,
+    omega_mid: np.ndarray,
+    theta0: np.ndarray,
+    seq: str = "ZYX",
+    threshold: float = math.radians(1.0),
+) -> EulerIntegration:
+    """Integrate ``θ̇ = J(θ)⁻¹ ω_b(t)`` with classical RK4 at the sample step.
+
+    This is the textbook Euler-angle path that quaternions replace.  Its equations
+    are singular at gimbal lock, so near lock the fixed-step integration loses
+    accuracy by orders of magnitude: that failure is what the viewers teach.
+
+    Parameters
+    ----------
+    time : (N,) s
+    omega_body : (N, 3) rad/s, ω_b at the samples
+    omega_mid : (N−1, 3) rad/s, ω_b at the interval midpoints
+    theta0 : (3,) rad, initial angles in ``seq`` order
+    seq : str
+    threshold : float
+        Distance to lock (rad) below which samples are flagged ``singular``.
+
+    Notes
+    -----
+    Unlike the quaternion chain this recurrence is nonlinear in θ, so it cannot
+    be written as an associative scan; it is the one per-sample loop in the
+    engine, on plain floats (≈ 10 µs/sample), and only the teaching path uses it.
+    Where ``det J`` is exactly zero it is clamped to ±1e-12 so the result stays
+    finite (and visibly wrong) instead of turning into NaN.
+    """
+    (a, b, c), rev = _intrinsic(seq)
+    t = np.asarray(time, dtype=float)
+    w = np.asarray(omega_body, dtype=float)
+    wm = np.asarray(omega_mid, dtype=float)
+    th0 = np.asarray(theta0, dtype=float)
+    if rev:
+        th0 = th0[::-1]
+    sin, cos = math.sin, math.cos
+    # Axis-specific closed forms on floats: j₂ = R_C(θ₃)ᵀ e_B, j₁ = R_C(θ₃)ᵀ R_B(θ₂)ᵀ e_A, j₃ = e_C.
+
+    def rot_t(axis, ang, v):
+        cc, ss = cos(ang), sin(ang)
+        i, j = (axis + 1) % 3, (axis + 2) % 3
+        out = list(v)
+        out[i] = cc * v[i] + ss * v[j]
+        out[j] = -ss * v[i] + cc * v[j]
+        return out
+
+    ea = [0.0, 0.0, 0.0]
+    ea[a] = 1.0
+    eb = [0.0, 0.0, 0.0]
+    eb[b] = 1.0
+    ec = [0.0, 0.0, 0.0]
+    ec[c] = 1.0
+
+    def cross(u, v):
+        return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    def f(th, om):
+        j2 = rot_t(c, th[2], eb)
+        j1 = rot_t(c, th[2], rot_t(b, th[1], ea))
+        c23 = cross(j2, ec)
+        det = dot(j1, c23)
+        if abs(det) < 1e-12:
+            det = 1e-12 if det >= 0 else -1e-12
+        return (dot(om, c23) / det, dot(om, cross(ec, j1)) / det, dot(om, cross(j1, j2)) / det)
+
+    n = t.shape[0]
+    out = np.empty((n, 3))
+    th = (float(th0[0]), float(th0[1]), float(th0[2]))
+    out[0] = th
+    tl = t.tolist()
+    wl = w.tolist()
+    wml = wm.tolist()
+    for k in range(n - 1):
+        h = tl[k + 1] - tl[k]
+        k1 = f(th, wl[k])
+        k2 = f((th[0] + 0.5 * h * k1[0], th[1] + 0.5 * h * k1[1], th[2] + 0.5 * h * k1[2]), wml[k])
+        k3 = f((th[0] + 0.5 * h * k2[0], th[1] + 0.5 * h * k2[1], th[2] + 0.5 * h * k2[2]), wml[k])
+        k4 = f((th[0] + h * k3[0], th[1] + h * k3[1], th[2] + h * k3[2]), wl[k + 1])
+        th = (
+            th[0] + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            th[1] + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+            th[2] + h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
+        )
+        out[k + 1] = th
+    if rev:
+        out = out[:, ::-1].copy()
+    dist = singularity_distance(out, seq)
+    return EulerIntegration(
+        time=t,
+        seq=seq,
+        angles=out,
+        quaternion=to_quaternion(out, seq),
+        singularity_distance=dist,
+        singular=dist < threshold,
+        threshold=float(threshold),
+    )

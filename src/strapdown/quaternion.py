@@ -1,0 +1,286 @@
+"""Vectorised Hamilton quaternion algebra, scalar first.
+
+Convention (stated once for the whole package)
+----------------------------------------------
+A quaternion is ``q = [w, x, y, z]`` (scalar first) and multiplies by the
+Hamilton rule ``i² = j² = k² = ijk = −1``.  An orientation quaternion rotates
+*body* vectors into *inertial* axes::
+
+    v_inertial = q ⊗ (0, v_body) ⊗ q⁻¹
+
+and its direction-cosine matrix ``C`` satisfies ``v_inertial = C @ v_body``.
+Body angular velocity ``ω_b`` drives it by ``q̇ = ½ q ⊗ (0, ω_b)``.
+
+rerun, ROS, Foxglove and scipy store quaternions scalar last (``[x, y, z, w]``);
+viser stores them scalar first.  :func:`to_xyzw` and :func:`from_xyzw` are the
+only places that reorder.
+
+All functions take arrays of shape ``(..., 4)`` (quaternions) or ``(..., 3)``
+(vectors) and broadcast over the leading axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "multiply",
+    "conjugate",
+    "norm",
+    "normalize",
+    "rotate",
+    "exp_rotvec",
+    "log_rotvec",
+    "to_dcm",
+    "from_dcm",
+    "to_xyzw",
+    "from_xyzw",
+    "cumulative_product",
+    "angle_between",
+    "axis_angle",
+]
+
+
+def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p ⊗ q``.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Quaternions, scalar first.  Broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+
+    Examples
+    --------
+    >>> multiply([0, 1, 0, 0], [0, 0, 1, 0])   # i ⊗ j = k
+    array([0., 0., 0., 1.])
+    """
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugate ``[w, −x, −y, −z]``, shape (..., 4)."""
+    q = np.array(q, dtype=float)
+    q[..., 1:] *= -1.0
+    return q
+
+
+def norm(q: np.ndarray) -> np.ndarray:
+    """Euclidean norm ``|q|``, shape (...)."""
+    return np.linalg.norm(np.asarray(q, dtype=float), axis=-1)
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """``q / |q|``; raises ``ValueError`` for a zero quaternion."""
+    q = np.asarray(q, dtype=float)
+    n = norm(q)
+    if np.any(n == 0.0) or not np.all(np.isfinite(n)):
+        raise ValueError("cannot normalise a zero or non-finite quaternion")
+    return q / n[..., None]
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate body vectors ``v`` into inertial axes: ``q ⊗ v ⊗ q⁻¹``.
+
+    Works for non-unit ``q`` (it rotates by ``q/|q|``), so a carried norm never
+    scales the rotated vector.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+    v : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    n2 = np.sum(q * q, axis=-1)[..., None]
+    w = q[..., :1]
+    u = q[..., 1:]
+    # v' = v + 2 w (u × v) + 2 u × (u × v), divided through by |q|² for non-unit q.
+    t = 2.0 * np.cross(u, v) / n2
+    return v + w * t + np.cross(u, t)
+
+
+def exp_rotvec(phi: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``exp(φ/2)`` of rotation vectors ``φ`` (rad), shape (..., 3) → (..., 4).
+
+    ``q = [cos(|φ|/2), sin(|φ|/2) φ/|φ|]``; the ratio ``sin(|φ|/2)/|φ|`` uses its
+    Taylor series below ``|φ| = 1e-4`` so tiny increments keep full precision.
+    """
+    phi = np.asarray(phi, dtype=float)
+    a2 = np.sum(phi * phi, axis=-1)
+    a = np.sqrt(a2)
+    small = a < 1e-4
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(small, 0.5 - a2 / 48.0 + a2 * a2 / 3840.0, np.sin(0.5 * a) / np.where(small, 1.0, a))
+    c = np.where(small, 1.0 - a2 / 8.0 + a2 * a2 / 384.0, np.cos(0.5 * a))
+    return np.concatenate([c[..., None], s[..., None] * phi], axis=-1)
+
+
+def log_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vector (rad) of quaternions, shape (..., 4) → (..., 3), angle in [0, π].
+
+    Uses the shorter of ``q`` and ``−q``; non-unit ``q`` is fine (its norm cancels).
+    """
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    ang = 2.0 * np.arctan2(s, q[..., 0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(s > 1e-300, ang / np.where(s > 1e-300, s, 1.0), 2.0 / np.maximum(q[..., 0], 1e-300))
+    return k[..., None] * q[..., 1:]
+
+
+def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad, in [0, π]) of ``p⁻¹ ⊗ q``: the attitude error between two orientations."""
+    d = multiply(conjugate(p), q)
+    s = np.linalg.norm(d[..., 1:], axis=-1)
+    return 2.0 * np.arctan2(s, np.abs(d[..., 0]))
+
+
+def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternion of a rotation by ``angle`` (rad) about unit ``axis`` (..., 3)."""
+    axis = np.asarray(axis, dtype=float)
+    angle = np.asarray(angle, dtype=float)
+    half = 0.5 * angle
+    return np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis], axis=-1)
+
+
+def to_dcm(q: np.ndarray) -> np.ndarray:
+    """Direction-cosine matrix ``C`` (body → inertial) of quaternions, (..., 4) → (..., 3, 3).
+
+    ``C = R(q/|q|)``: the rotation ``v ↦ q ⊗ v ⊗ q⁻¹``, orthonormal whatever the
+    carried norm of ``q`` (the norm itself is reported separately)::
+
+        C = I + 2w[u]ₓ + 2[u]ₓ²   for unit q = (w, u)
+    """
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    xx, yy, zz = s * x * x, s * y * y, s * z * z
+    xy, xz, yz = s * x * y, s * x * z, s * y * z
+    wx, wy, wz = s * w * x, s * w * y, s * w * z
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1.0 - yy - zz
+    out[..., 0, 1] = xy - wz
+    out[..., 0, 2] = xz + wy
+    out[..., 1, 0] = xy + wz
+    out[..., 1, 1] = 1.0 - xx - zz
+    out[..., 1, 2] = yz - wx
+    out[..., 2, 0] = xz - wy
+    out[..., 2, 1] = yz + wx
+    out[..., 2, 2] = 1.0 - xx - yy
+    return out
+
+
+def from_dcm(c: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w ≥ 0) of rotation matrices (..., 3, 3), via scipy (Shepperd's method)."""
+    from scipy.spatial.transform import Rotation
+
+    c = np.asarray(c, dtype=float)
+    flat = c.reshape(-1, 3, 3)
+    q = from_xyzw(Rotation.from_matrix(flat).as_quat())
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    return q.reshape(c.shape[:-2] + (4,))
+
+
+def to_xyzw(q_wxyz: np.ndarray) -> np.ndarray:
+    """Scalar-first ``[w, x, y, z]`` → scalar-last ``[x, y, z, w]`` (rerun, ROS, Foxglove, scipy)."""
+    q = np.asarray(q_wxyz)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def from_xyzw(q_xyzw: np.ndarray) -> np.ndarray:
+    """Scalar-last ``[x, y, z, w]`` → scalar-first ``[w, x, y, z]``."""
+    q = np.asarray(q_xyzw)
+    return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
+
+
+def _mul4(a, b):
+    """Hamilton product on component tuples (w, x, y, z) of contiguous 1-D arrays."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def _prefix(c):
+    """Inclusive prefix products x₀ ⊗ x₁ ⊗ … ⊗ x_k of component tuples (work-efficient scan)."""
+    n = c[0].shape[0]
+    if n <= 32:
+        # Short tails: a plain loop costs less than the recursion's bookkeeping.
+        out = [np.empty(n) for _ in range(4)]
+        acc = (c[0][0], c[1][0], c[2][0], c[3][0])
+        for i in range(4):
+            out[i][0] = acc[i]
+        for k in range(1, n):
+            acc = _mul4(acc, (c[0][k], c[1][k], c[2][k], c[3][k]))
+            for i in range(4):
+                out[i][k] = acc[i]
+        return tuple(out)
+    m = n // 2
+    even = tuple(x[0 : 2 * m : 2] for x in c)
+    odd = tuple(x[1 : 2 * m : 2] for x in c)
+    pairs = _prefix(_mul4(even, odd))  # pairs[j] = x₀ ⊗ … ⊗ x_{2j+1}
+    out = [np.empty(n) for _ in range(4)]
+    for i in range(4):
+        out[i][1 : 2 * m : 2] = pairs[i]
+        out[i][0] = c[i][0]
+    rest = _mul4(tuple(p[:-1] if n % 2 == 0 else p for p in pairs), tuple(x[2::2] for x in c))
+    for i in range(4):
+        out[i][2::2] = rest[i]
+    return tuple(out)
+
+
+def cumulative_product(q0: np.ndarray, increments: np.ndarray) -> np.ndarray:
+    """Orientation history ``q_k = q₀ ⊗ Δq₀ ⊗ Δq₁ ⊗ … ⊗ Δq_{k−1}``.
+
+    The product is sequential by nature; it is evaluated as a work-efficient
+    log-depth scan (Blelloch up-/down-sweep) over whole arrays, so the Python
+    overhead is O(log N) calls and rounding error grows like log N rather than N.
+
+    Parameters
+    ----------
+    q0 : array_like, shape (4,)
+        Initial orientation, scalar first (any norm: it is carried).
+    increments : array_like, shape (N−1, 4)
+        Per-interval right-multiplied increments, body frame.
+
+    Returns
+    -------
+    ndarray, shape (N, 4)
+        ``q_0 … q_{N−1}``.
+
+    Examples
+    --------
+    >>> dq = exp_rotvec(np.tile([0.0, 0.0, np.pi / 4], (4, 1)))
+    >>> np.round(cumulative_product([1, 0, 0, 0], dq)[-1], 12)   # 4 × 45° about z
+    array([0., 0., 0., 1.])
+    """
+    q0 = np.asarray(q0, dtype=float)
+    d = np.asarray(increments, dtype=float)
+    comps = [np.concatenate([[q0[i]], d[:, i]]) for i in range(4)]
+    out = _prefix(tuple(np.ascontiguousarray(x) for x in comps))
+    return np.stack(out, axis=-1)

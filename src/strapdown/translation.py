@@ -1,0 +1,49 @@
+"""Inertial acceleration → velocity and position (Becker's steps 4 and 5, translation).
+
+The accelerometer sample f_k is rotated with the attitude *of the same instant*,
+``a_k = C_k f_k + g`` (specific force) or ``a_k = C_k a_b,k`` (kinematic), so
+no half-step attitude lag leaks gravity into the velocity — the error
+rectangle-rule integrators make.  ``a(t)`` is rebuilt between samples with the
+4th-order Hermite interpolant and integrated exactly, once for velocity and
+twice for position, so translation has the same order as attitude.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .sampled import Hermite
+
+__all__ = ["inertial_acceleration", "integrate"]
+
+
+def inertial_acceleration(
+    dcm: np.ndarray, accel_body: np.ndarray, accel_kind: str, gravity: np.ndarray
+) -> np.ndarray:
+    """Inertial acceleration a = C f + g (specific force) or C a_b (kinematic), (N, 3) m/s².
+
+    Parameters
+    ----------
+    dcm : (N, 3, 3) body → inertial
+    accel_body : (N, 3) m/s², body axes
+    accel_kind : {"specific_force", "kinematic"}
+    gravity : (3,) m/s², inertial gravity vector (e.g. (0, 0, −9.80665) for z up)
+    """
+    f = accel_body
+    a = dcm[:, :, 0] * f[:, 0:1] + dcm[:, :, 1] * f[:, 1:2] + dcm[:, :, 2] * f[:, 2:3]
+    if accel_kind == "specific_force":
+        a += np.asarray(gravity, dtype=float)
+    return a
+
+
+def integrate(
+    t: np.ndarray, accel: np.ndarray, v0: np.ndarray, p0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity (m/s) and position (m), each (N, 3), from inertial acceleration samples.
+
+    Exact integrals of the piecewise-cubic Hermite interpolant of ``accel``.
+    """
+    interp = Hermite(t, accel)
+    v = interp.cumulative_integral(np.asarray(v0, dtype=float))
+    p = interp.cumulative_double_integral(np.asarray(p0, dtype=float), v)
+    return v, p

@@ -1,0 +1,75 @@
+"""Shared test fixtures.
+
+``STRAPDOWN_REQUIRE_ALL=1`` (set by ``.ci/run``) turns every "missing optional
+part" skip into a failure, so CI always exercises the browser, the rerun CLI and
+the shared real recordings.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+REQUIRE_ALL = os.environ.get("STRAPDOWN_REQUIRE_ALL", "") not in ("", "0")
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = ROOT.parent / "shared" / "data"
+CHROMIUM = "/usr/bin/chromium"
+ARTIFACTS = ROOT / "tests" / "artifacts"
+
+
+def require(condition: bool, reason: str) -> None:
+    """Skip (or, under STRAPDOWN_REQUIRE_ALL=1, fail) when a required part is missing."""
+    if condition:
+        return
+    if REQUIRE_ALL:
+        pytest.fail(f"required part missing (STRAPDOWN_REQUIRE_ALL=1): {reason}")
+    pytest.skip(reason)
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """``../shared/data`` beside the checkout (real recordings by others, not committed)."""
+    require(SHARED_DATA.is_dir(), f"shared recordings not found at {SHARED_DATA}")
+    return SHARED_DATA
+
+
+@pytest.fixture
+def chromium() -> str:
+    """Path of Debian's headless Chromium."""
+    require(Path(CHROMIUM).exists(), f"{CHROMIUM} not installed (apt-get install chromium)")
+    return CHROMIUM
+
+
+@pytest.fixture
+def artifacts() -> Path:
+    """Folder for screenshots and other test artefacts (kept after the run)."""
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    return ARTIFACTS
+
+
+@pytest.fixture
+def sandbox_home(tmp_path, monkeypatch) -> Path:
+    """A throw-away HOME so the rerun CLI writes no analytics files into the user's home."""
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(home / ".config"))
+    monkeypatch.setenv("XDG_DATA_HOME", str(home / ".local" / "share"))
+    monkeypatch.setenv("RERUN_ANALYTICS", "0")
+    return home
+
+
+def rerun_binary() -> str | None:
+    """The rerun CLI binary shipped in the rerun-sdk wheel (not the Python wrapper)."""
+    try:
+        import rerun_cli  # type: ignore
+
+        p = Path(rerun_cli.__file__).parent / "rerun"
+        if p.exists():
+            return str(p)
+    except ImportError:
+        pass
+    return shutil.which("rerun")

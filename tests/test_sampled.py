@@ -1,0 +1,37 @@
+"""Reconstruction of sampled signals between samples: exactness on polynomials."""
+
+import numpy as np
+
+from strapdown.sampled import Hermite, LocalPolynomial, node_derivative
+
+T_IRREGULAR = np.cumsum(np.random.default_rng(3).uniform(0.5, 1.5, 40)) * 0.01
+T_UNIFORM = np.arange(40) * 0.01
+
+
+def test_node_derivative_is_exact_for_quartics_on_irregular_and_uniform_grids():
+    for t in (T_IRREGULAR, T_UNIFORM):
+        y = np.stack([t**4, 1 - 2 * t**3, t], 1)
+        dy = np.stack([4 * t**3, -6 * t**2, np.ones_like(t)], 1)
+        np.testing.assert_allclose(node_derivative(t, y), dy, atol=1e-11)
+
+
+def test_local_polynomial_values_and_integrals_are_exact_for_quintics():
+    for t in (T_IRREGULAR, T_UNIFORM):
+        y = (t**5 - t**2)[:, None]
+        lp = LocalPolynomial(t)
+        for s in (0.0, 0.2113, 0.5, 1.0):
+            x = t[:-1] + s * np.diff(t)
+            np.testing.assert_allclose(lp.at(y, s)[:, 0], x**5 - x**2, atol=1e-14)
+            exact = (x**6 / 6 - x**3 / 3) - (t[:-1] ** 6 / 6 - t[:-1] ** 3 / 3)
+            np.testing.assert_allclose(lp.integral(y, s)[:, 0], exact, atol=1e-16)
+
+
+def test_hermite_integrals_are_exact_for_cubics_with_exact_slopes():
+    t = T_IRREGULAR
+    y = np.stack([t**3, t**2, t], 1)
+    h = Hermite(t, y, np.stack([3 * t**2, 2 * t, np.ones_like(t)], 1))
+    v = h.cumulative_integral(np.zeros(3))
+    p = h.cumulative_double_integral(np.zeros(3), v)
+    t0 = t[0]
+    np.testing.assert_allclose(v[:, 0], (t**4 - t0**4) / 4, atol=1e-16)
+    np.testing.assert_allclose(p[:, 0], (t**5 - t0**5) / 20 - t0**4 / 4 * (t - t0), atol=1e-16)
