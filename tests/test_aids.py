@@ -71,3 +71,13 @@ def test_levelling_needs_gravity_on_the_z_axis():
     trial, _, _ = rest_then_coning()
     with pytest.raises(sd.InputError, match="gravity along the z axis"):
         aids.level_orientation(trial, (1, 0, 0, 0), (9.8, 0.0, 0.0), (0.0, 1.5))
+
+
+def test_start_integrates_from_movement_with_the_bias_of_the_rest_before_it():
+    trial, q, n_rest = rest_then_coning()
+    t_start = trial.time[n_rest]
+    rec = sd.reconstruct(trial, sd.InitialState(orientation=q[n_rest]), gyro_bias="rest", rest=(0.0, 1.5),
+                         start=t_start)
+    assert rec.time[0] == t_start and rec.n == trial.n - n_rest
+    assert Q.angle_between(rec.quaternion, q[n_rest:]).max() <= 1e-7
+    assert rec.settings["start_sample"] == n_rest

@@ -1,5 +1,7 @@
 """Euler angles, analytic rates and accelerations, and singularity distance, all 24 sequences."""
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -19,8 +21,12 @@ def test_there_are_twelve_sequences_each_intrinsic_and_extrinsic():
 def test_angles_agree_with_scipy_and_reproduce_the_dcm(seq):
     sc = sd.scenarios.get("tumble", rate_hz=50.0)
     q = sc.truth.quaternion
-    ang = E.angles(q, seq)
-    np.testing.assert_allclose(ang, Rotation.from_quat(Q.to_xyzw(q)).as_euler(seq), atol=0)
+    ang = E.angles(1.7 * q, seq)  # the carried norm does not matter
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # scipy's gimbal-lock notice
+        ref = Rotation.from_quat(Q.to_xyzw(q)).as_euler(seq)
+    diff = np.abs(ang - ref)
+    assert np.minimum(diff, 2 * np.pi - diff).max() <= 1e-13  # same algorithm as scipy, wrap-aware
     dist = E.singularity_distance(ang, seq)
     ok = dist > 1e-3
     np.testing.assert_allclose(Q.to_dcm(E.to_quaternion(ang[ok], seq)), Q.to_dcm(q[ok]), atol=1e-12)

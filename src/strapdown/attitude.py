@@ -104,7 +104,7 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
     if method == "magnus4":
         w1 = rates.at(_G1)
         w2 = rates.at(_G2)
-        phi = 0.5 * h * (w1 + w2) + (np.sqrt(3.0) / 12.0) * h * h * np.cross(w1, w2)
+        phi = 0.5 * h * (w1 + w2) + (np.sqrt(3.0) / 12.0) * h * h * quat.cross(w1, w2)
         return quat.exp_rotvec(phi)
     if method == "becker":
         w = rates.omega[:-1]

@@ -35,6 +35,7 @@ __all__ = [
     "from_dcm",
     "to_xyzw",
     "from_xyzw",
+    "cross",
     "cumulative_product",
     "angle_between",
     "axis_angle",
@@ -126,6 +127,24 @@ def exp_rotvec(phi: np.ndarray) -> np.ndarray:
     Taylor series below ``|φ| = 1e-4`` so tiny increments keep full precision.
     """
     phi = np.asarray(phi, dtype=float)
+    if phi.ndim == 2:
+        # Column-wise on (N, 3): the engine's hot path (F-ordered arrays stay contiguous).
+        x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
+        a2 = x * x + y * y + z * z
+        out = np.empty((phi.shape[0], 4), order="F")
+        a = np.sqrt(a2)
+        small = a < 1e-4
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.sin(0.5 * a) / a
+        out[:, 0] = np.cos(0.5 * a)
+        if small.any():
+            s2 = a2[small]
+            ratio[small] = 0.5 - s2 / 48.0 + s2 * s2 / 3840.0
+            out[small, 0] = 1.0 - s2 / 8.0 + s2 * s2 / 384.0
+        out[:, 1] = ratio * x
+        out[:, 2] = ratio * y
+        out[:, 3] = ratio * z
+        return out
     a2 = np.sum(phi * phi, axis=-1)
     a = np.sqrt(a2)
     small = a < 1e-4
@@ -133,6 +152,15 @@ def exp_rotvec(phi: np.ndarray) -> np.ndarray:
         s = np.where(small, 0.5 - a2 / 48.0 + a2 * a2 / 3840.0, np.sin(0.5 * a) / np.where(small, 1.0, a))
     c = np.where(small, 1.0 - a2 / 8.0 + a2 * a2 / 384.0, np.cos(0.5 * a))
     return np.concatenate([c[..., None], s[..., None] * phi], axis=-1)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` for (N, 3) arrays, column-wise (F-ordered result; faster than ``np.cross`` here)."""
+    out = np.empty(a.shape, order="F")
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def log_rotvec(q: np.ndarray) -> np.ndarray:
@@ -171,24 +199,30 @@ def to_dcm(q: np.ndarray) -> np.ndarray:
     carried norm of ``q`` (the norm itself is reported separately)::
 
         C = I + 2w[u]ₓ + 2[u]ₓ²   for unit q = (w, u)
+
+    The result may be a strided view (each entry ``C[..., i, j]`` contiguous),
+    which is what the engine's column-wise rotations want.
     """
     q = np.asarray(q, dtype=float)
-    w, x, y, z = np.moveaxis(q, -1, 0)
+    lead = q.shape[:-1]
+    flat = q.reshape(-1, 4)
+    w, x, y, z = flat[:, 0], flat[:, 1], flat[:, 2], flat[:, 3]
     s = 2.0 / (w * w + x * x + y * y + z * z)
-    xx, yy, zz = s * x * x, s * y * y, s * z * z
-    xy, xz, yz = s * x * y, s * x * z, s * y * z
-    wx, wy, wz = s * w * x, s * w * y, s * w * z
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1.0 - yy - zz
-    out[..., 0, 1] = xy - wz
-    out[..., 0, 2] = xz + wy
-    out[..., 1, 0] = xy + wz
-    out[..., 1, 1] = 1.0 - xx - zz
-    out[..., 1, 2] = yz - wx
-    out[..., 2, 0] = xz - wy
-    out[..., 2, 1] = yz + wx
-    out[..., 2, 2] = 1.0 - xx - yy
-    return out
+    xs, ys, zs = x * s, y * s, z * s
+    wx, wy, wz = w * xs, w * ys, w * zs
+    xx, xy, xz = x * xs, x * ys, x * zs
+    yy, yz, zz = y * ys, y * zs, z * zs
+    out = np.empty((3, 3, flat.shape[0]))
+    out[0, 0] = 1.0 - (yy + zz)
+    out[0, 1] = xy - wz
+    out[0, 2] = xz + wy
+    out[1, 0] = xy + wz
+    out[1, 1] = 1.0 - (xx + zz)
+    out[1, 2] = yz - wx
+    out[2, 0] = xz - wy
+    out[2, 1] = yz + wx
+    out[2, 2] = 1.0 - (xx + yy)
+    return np.moveaxis(out, -1, 0).reshape(lead + (3, 3)) if lead != (flat.shape[0],) else np.moveaxis(out, -1, 0)
 
 
 def from_dcm(c: np.ndarray) -> np.ndarray:
@@ -283,4 +317,7 @@ def cumulative_product(q0: np.ndarray, increments: np.ndarray) -> np.ndarray:
     d = np.asarray(increments, dtype=float)
     comps = [np.concatenate([[q0[i]], d[:, i]]) for i in range(4)]
     out = _prefix(tuple(np.ascontiguousarray(x) for x in comps))
-    return np.stack(out, axis=-1)
+    res = np.empty((out[0].shape[0], 4), order="F")
+    for i in range(4):
+        res[:, i] = out[i]
+    return res

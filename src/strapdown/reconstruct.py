@@ -158,6 +158,7 @@ def _prepare(
     gyro_bias: Sequence[float] | str | None,
     rest: tuple[float, float] | str | None,
     level: bool,
+    start: float | None = None,
 ) -> tuple[Trial, InitialState, np.ndarray, dict[str, Any]]:
     if not isinstance(trial, Trial):
         raise InputError(f"trial must be a strapdown.Trial, got {type(trial).__name__}")
@@ -193,6 +194,16 @@ def _prepare(
         q0 = level_orientation(trial, initial.orientation, g, window)
         initial = initial.with_(orientation=q0)
         info["levelled_orientation"] = q0.tolist()
+    if start is not None:
+        # Bias and levelling above used the whole trial (the rest may lie before the start).
+        k = int(np.searchsorted(trial.time, float(start), side="left"))
+        if k >= trial.n - 1:
+            raise InputError(
+                f"{trial.name or 'trial'}: start = {start} s leaves fewer than 2 samples "
+                f"(trial ends at {trial.time[-1]} s)"
+            )
+        trial = trial.slice(k)
+        info["start_sample"] = k
     if trial.gyro is None and initial.angular_velocity is None:
         raise InputError(
             f"{trial.name or 'trial'}: only angular acceleration is given, so the initial body "
@@ -211,6 +222,7 @@ def reconstruct(
     gyro_bias: Sequence[float] | str | None = None,
     rest: tuple[float, float] | str | None = None,
     level_from_rest: bool = False,
+    start: float | None = None,
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -242,6 +254,11 @@ def reconstruct(
     level_from_rest : bool
         Replace the initial roll and pitch by those that align the mean specific
         force at rest with −gravity; yaw is kept from ``initial.orientation``.
+    start : float, optional
+        Integrate from the first sample at or after this time (s); ``initial``
+        is the state there.  Bias and levelling still use the rest window of the
+        whole trial, so a trial can be integrated from the start of movement with
+        the bias of the rest before it.
 
     Returns
     -------
@@ -257,10 +274,14 @@ def reconstruct(
     """
     if method not in attitude.METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {attitude.METHODS}")
-    trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest)
+    trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
-    # Step 1: body rates at the samples and between them.
-    rates = attitude.body_rates(t, trial.gyro, trial.angular_accel, initial.angular_velocity, _alpha_estimator(alpha_window))
+    # Column-major (N, 3) copies: every step below works column by column, and
+    # contiguous columns make the whole pipeline about twice as fast at N = 1e6.
+    col = lambda a: None if a is None else np.asfortranarray(a)  # noqa: E731
+    rates = attitude.body_rates(
+        t, col(trial.gyro), col(trial.angular_accel), initial.angular_velocity, _alpha_estimator(alpha_window)
+    )
     check_finite("angular_accel (estimated)", rates.alpha, trial.name)
     # Step 2: orientation quaternion, norm carried.
     q = attitude.integrate(initial.orientation, rates, method)
@@ -268,9 +289,9 @@ def reconstruct(
     # Step 3: direction cosines (Euler angles on demand).
     c = quat.to_dcm(q)
     # Step 4: to inertial axes.
-    a = translation.inertial_acceleration(c, trial.accel, trial.accel_kind, g)
-    w_i = np.einsum("nij,nj->ni", c, rates.omega)
-    al_i = np.einsum("nij,nj->ni", c, rates.alpha)
+    a = translation.inertial_acceleration(c, col(trial.accel), trial.accel_kind, g)
+    w_i = translation.rotate(c, rates.omega)
+    al_i = translation.rotate(c, rates.alpha)
     # Step 5: velocity and position.
     v, p = translation.integrate(t, a, initial.velocity, initial.position)
     settings = {
@@ -281,6 +302,7 @@ def reconstruct(
         "gyro_bias": gyro_bias if isinstance(gyro_bias, str) or gyro_bias is None else list(map(float, gyro_bias)),
         "rest": rest if isinstance(rest, str) or rest is None else [float(rest[0]), float(rest[1])],
         "level_from_rest": bool(level_from_rest),
+        "start_s": None if start is None else float(start),
         **info,
     }
     return Reconstruction(

@@ -57,7 +57,12 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
         # Uniform grid: the centred stencil on shifted slices, ~30× faster than
         # the general weights below; the ends use the general one-sided weights.
         out = np.empty_like(y)
-        out[2:-2] = (y[:-4] - 8.0 * y[1:-3] + 8.0 * y[3:-1] - y[4:]) / (12.0 * h)
+        kern = np.array([-1.0, 8.0, 0.0, -8.0, 1.0]) / (12.0 * h)  # reversed for np.convolve
+        if y.ndim == 2:
+            for c in range(y.shape[1]):
+                out[2:-2, c] = np.convolve(y[:, c], kern, mode="valid")
+        else:
+            out[2:-2] = np.convolve(y, kern, mode="valid")
         out[:2] = node_derivative(t[:5], y[:5], 5)[:2]
         out[-2:] = node_derivative(t[-5:], y[-5:], 5)[-2:]
         return out
@@ -136,7 +141,11 @@ class Hermite:
     def cumulative_integral(self, y0: np.ndarray) -> np.ndarray:
         """``y0 + ∫_{t_0}^{t_k} y dt`` at every sample, shape (N, 3)."""
         y, m, h = self.y, self.slope, self.h
-        inc = 0.5 * h * (y[:-1] + y[1:]) + (h * h / 12.0) * (m[:-1] - m[1:])
+        inc = m[:-1] - m[1:]
+        inc *= h / 6.0
+        inc += y[:-1]
+        inc += y[1:]
+        inc *= 0.5 * h
         out = np.empty_like(y)
         out[0] = y0
         np.cumsum(inc, axis=0, out=out[1:])
@@ -152,7 +161,14 @@ class Hermite:
         the exact double integral of the cubic.
         """
         y, m, h = self.y, self.slope, self.h
-        inc = h * v[:-1] + h * h * (0.35 * y[:-1] + 0.15 * y[1:] + h * (m[:-1] / 20.0 - m[1:] / 30.0))
+        inc = m[:-1] / 20.0
+        inc -= m[1:] / 30.0
+        inc *= h
+        inc += 0.35 * y[:-1]
+        inc += 0.15 * y[1:]
+        inc *= h
+        inc += v[:-1]
+        inc *= h
         out = np.empty_like(y)
         out[0] = y0
         np.cumsum(inc, axis=0, out=out[1:])
@@ -196,7 +212,8 @@ class LocalPolynomial:
             # relative to the interval: at most m distinct patterns.
             self.shift = k - self.start  # 0 … m−2
             self._coef = {}
-            for sh in np.unique(self.shift):
+            # The interior shares one pattern; only the ends differ (np.unique over N is 20 ms at 1e6).
+            for sh in np.unique(np.concatenate([self.shift[:m], self.shift[-m:]])):
                 x = np.arange(m, dtype=float) - sh
                 self._coef[int(sh)] = np.linalg.inv(np.vander(x, m, increasing=True))
         else:
@@ -212,22 +229,40 @@ class LocalPolynomial:
         if not self.uniform:
             w = np.einsum("p,kpj->kj", basis, self._coef_all)
             idx = self.start[:, None] + np.arange(m)[None, :]
-            out = np.zeros((n1,) + y.shape[1:])
+            out = np.zeros_like(y[:n1])
             for j in range(m):
                 out += w[:, j : j + 1] * y[idx[:, j]]
             return out
-        out = np.empty((n1,) + y.shape[1:])
+        out = np.empty_like(y[:n1])  # keeps y's memory order (the engine uses F order)
         for sh, coef in self._coef.items():
             w = basis @ coef  # (m,) weights of the stencil samples
-            rows = np.flatnonzero(self.shift == sh)
-            lo, hi = int(rows[0]), int(rows[-1]) + 1  # a contiguous block of intervals
+            rows = np.flatnonzero(self.shift == sh) if self.shift.size < 64 else None
+            if rows is None:
+                # Interior rows share one pattern; find its contiguous block without scanning N.
+                lo, hi = self._block(sh)
+            else:
+                lo, hi = int(rows[0]), int(rows[-1]) + 1
+            if hi <= lo:
+                continue
             s0 = int(self.start[lo])
             span = hi - lo
-            acc = w[0] * y[s0 : s0 + span]
-            for j in range(1, m):
-                acc = acc + w[j] * y[s0 + j : s0 + j + span]
-            out[lo:hi] = acc
+            if y.ndim == 2:
+                # One pass per column: np.convolve is a single C loop over the stencil.
+                for c in range(y.shape[1]):
+                    out[lo:hi, c] = np.convolve(y[s0 : s0 + span + m - 1, c], w[::-1], mode="valid")
+            else:
+                acc = w[0] * y[s0 : s0 + span]
+                for j in range(1, m):
+                    acc = acc + w[j] * y[s0 + j : s0 + j + span]
+                out[lo:hi] = acc
         return out
+
+    def _block(self, sh: int) -> tuple[int, int]:
+        """Rows [lo, hi) whose stencil shift is ``sh`` (shifts are monotone: ends differ only)."""
+        # shift = k − clip(k − (m//2 − 1), 0, n − m) is non-decreasing in k.
+        lo = int(np.searchsorted(self.shift, sh, side="left"))
+        hi = int(np.searchsorted(self.shift, sh, side="right"))
+        return lo, hi
 
     def at(self, y: np.ndarray, s: float) -> np.ndarray:
         """Values at ``t_k + s h_k`` for every interval k, shape (N−1, …)."""
@@ -243,7 +278,7 @@ class LocalPolynomial:
     def cumulative_integral(self, y: np.ndarray, y0: np.ndarray) -> np.ndarray:
         """``y0 + ∫_{t_0}^{t_k} y dt`` at every sample, shape (N, …)."""
         inc = self.integral(y)
-        out = np.empty((inc.shape[0] + 1,) + inc.shape[1:])
+        out = np.empty_like(y)
         out[0] = y0
         np.cumsum(inc, axis=0, out=out[1:])
         out[1:] += y0

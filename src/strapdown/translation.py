@@ -14,7 +14,20 @@ import numpy as np
 
 from .sampled import Hermite
 
-__all__ = ["inertial_acceleration", "integrate"]
+__all__ = ["rotate", "inertial_acceleration", "integrate"]
+
+
+def rotate(dcm: np.ndarray, v_body: np.ndarray) -> np.ndarray:
+    """``C v`` for (N, 3, 3) and (N, 3): body-axis vectors in inertial axes.
+
+    Column-wise multiply-adds into an F-ordered result: several times faster than
+    ``einsum("nij,nj->ni")`` at N = 1e6 here.
+    """
+    out = np.empty(v_body.shape, order="F")
+    vx, vy, vz = v_body[:, 0], v_body[:, 1], v_body[:, 2]
+    for i in range(3):
+        out[:, i] = dcm[:, i, 0] * vx + dcm[:, i, 1] * vy + dcm[:, i, 2] * vz
+    return out
 
 
 def inertial_acceleration(
@@ -29,10 +42,12 @@ def inertial_acceleration(
     accel_kind : {"specific_force", "kinematic"}
     gravity : (3,) m/s², inertial gravity vector (e.g. (0, 0, −9.80665) for z up)
     """
-    f = accel_body
-    a = dcm[:, :, 0] * f[:, 0:1] + dcm[:, :, 1] * f[:, 1:2] + dcm[:, :, 2] * f[:, 2:3]
+    a = rotate(dcm, accel_body)
     if accel_kind == "specific_force":
-        a += np.asarray(gravity, dtype=float)
+        g = np.asarray(gravity, dtype=float)
+        for i in range(3):
+            if g[i] != 0.0:
+                a[:, i] += g[i]
     return a
 
 

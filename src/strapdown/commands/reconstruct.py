@@ -47,6 +47,8 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--gyro-bias", default=None, metavar="rest|'BX BY BZ'",
                    help="subtract a gyro bias: 'rest' (mean over the rest window) or a vector in rad/s")
     g.add_argument("--level", action="store_true", help="initial roll and pitch from gravity at rest")
+    g.add_argument("--start", type=float, default=None, metavar="T",
+                   help="integrate from time T (s); the initial state applies there, the rest window may lie before")
     g.add_argument("--alpha-window", type=float, default=None, metavar="S",
                    help="smoothing window (s) of the angular-acceleration derivative (default: none)")
 
@@ -78,7 +80,7 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
     if bias is not None and bias != "rest":
         bias = _floats(3)(bias)
     kw = dict(method=args.method, gravity=gravity, alpha_window=args.alpha_window, gyro_bias=bias,
-              rest=rest, level_from_rest=args.level)
+              rest=rest, level_from_rest=args.level, start=args.start)
     return init, kw
 
 
