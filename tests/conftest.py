@@ -8,7 +8,7 @@ the shared real recordings.
 from __future__ import annotations
 
 import os
-import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -63,13 +63,29 @@ def sandbox_home(tmp_path, monkeypatch) -> Path:
 
 
 def rerun_binary() -> str | None:
-    """The rerun CLI binary shipped in the rerun-sdk wheel (not the Python wrapper)."""
-    try:
-        import rerun_cli  # type: ignore
+    """The rerun CLI binary shipped in the rerun-sdk wheel (not the Python wrapper), or None."""
+    from strapdown.viz.rerun_web import ViewerError, rerun_binary as find
 
-        p = Path(rerun_cli.__file__).parent / "rerun"
-        if p.exists():
-            return str(p)
-    except ImportError:
-        pass
-    return shutil.which("rerun")
+    try:
+        return find()
+    except ViewerError:
+        return None
+
+
+#: Flags that make Debian's Chromium work headless here (WebGL on SwiftShader, no outside traffic).
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--enable-unsafe-swiftshader",
+]  # fmt: skip
+
+
+def wait_until(cond, timeout: float = 20.0, what: str = "condition", interval: float = 0.05):
+    """Poll ``cond()`` until it returns something truthy (returned), or fail after ``timeout`` s."""
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        v = cond()
+        if v:
+            return v
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")

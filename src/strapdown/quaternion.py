@@ -192,7 +192,7 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis], axis=-1)
 
 
-def to_dcm(q: np.ndarray) -> np.ndarray:
+def to_dcm(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Direction-cosine matrix ``C`` (body → inertial) of quaternions, (..., 4) → (..., 3, 3).
 
     ``C = R(q/|q|)``: the rotation ``v ↦ q ⊗ v ⊗ q⁻¹``, orthonormal whatever the
@@ -201,7 +201,8 @@ def to_dcm(q: np.ndarray) -> np.ndarray:
         C = I + 2w[u]ₓ + 2[u]ₓ²   for unit q = (w, u)
 
     The result may be a strided view (each entry ``C[..., i, j]`` contiguous),
-    which is what the engine's column-wise rotations want.
+    which is what the engine's column-wise rotations want.  ``out``, if given,
+    is a (3, 3, N) array to fill (for (N, 4) input).
     """
     q = np.asarray(q, dtype=float)
     lead = q.shape[:-1]
@@ -212,7 +213,8 @@ def to_dcm(q: np.ndarray) -> np.ndarray:
     wx, wy, wz = w * xs, w * ys, w * zs
     xx, xy, xz = x * xs, x * ys, x * zs
     yy, yz, zz = y * ys, y * zs, z * zs
-    out = np.empty((3, 3, flat.shape[0]))
+    if out is None:
+        out = np.empty((3, 3, flat.shape[0]))
     out[0, 0] = 1.0 - (yy + zz)
     out[0, 1] = xy - wz
     out[0, 2] = xz + wy

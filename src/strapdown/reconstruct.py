@@ -13,6 +13,7 @@ inertially referenced coordinates".
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -21,7 +22,7 @@ import numpy as np
 from . import attitude, euler, translation
 from . import quaternion as quat
 from .aids import detect_rest, gyro_bias as _gyro_bias, level_orientation
-from .sampled import node_derivative
+from .sampled import Hermite, node_derivative
 from .trial import InitialState, InputError, Trial, check_finite
 
 __all__ = ["Reconstruction", "reconstruct", "integrate_euler", "STANDARD_GRAVITY", "DEFAULT_GRAVITY"]
@@ -29,6 +30,181 @@ __all__ = ["Reconstruction", "reconstruct", "integrate_euler", "STANDARD_GRAVITY
 STANDARD_GRAVITY = 9.80665
 #: Inertial gravity vector (m/s²) for a z-up inertial frame.
 DEFAULT_GRAVITY = (0.0, 0.0, -STANDARD_GRAVITY)
+
+
+# --- Running the pipeline on two cores ---------------------------------------------
+# Every step is local in time except the chaining of quaternions and the sums
+# for velocity and position.  So the trial is cut into spans that share their
+# boundary sample; each span runs the whole pipeline on its samples plus a
+# margin of _CONTEXT samples (enough for every stencil, so interior values are
+# computed exactly as without cutting), starting from identity / zero; the spans
+# are then stitched with one quaternion product and one vector sum each.  numpy
+# releases the GIL in its loops, so two spans on two threads take ~0.55× the
+# time of one (measured at N = 1e6 here).
+_CONTEXT = 4  # samples: the widest stencil (6-point polynomial) reaches 2 back, 3 ahead
+_PARALLEL_MIN = 200_000
+_POOL = None
+
+
+def _keep_freed_memory() -> None:
+    """Ask glibc to keep freed memory for reuse instead of returning it to the OS.
+
+    A 1M-sample reconstruction allocates ~1 GB of short-lived arrays; with
+    glibc's defaults each comes from fresh pages, and the page faults cost 0.2 s
+    of a 0.43 s run here (measured: 35,000 minor faults per run; with this, 2).
+    The price is that the process keeps its peak heap until exit.  Set
+    ``STRAPDOWN_NO_MALLOPT=1`` to leave malloc alone.  No-op off glibc.
+    """
+    global _MALLOPT_DONE
+    if _MALLOPT_DONE or os.environ.get("STRAPDOWN_NO_MALLOPT"):
+        return
+    _MALLOPT_DONE = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_top_pad, m_mmap_threshold = -1, -2, -3
+        libc.mallopt(m_mmap_threshold, 32 << 20)  # glibc's maximum: arrays ≤ 32 MiB come from the heap
+        libc.mallopt(m_trim_threshold, 1 << 30)
+        libc.mallopt(m_top_pad, 64 << 20)
+    except (OSError, AttributeError):
+        pass
+
+
+_MALLOPT_DONE = False
+
+
+def _pool():
+    """One long-lived worker thread (creating a pool per call would cost more than it saves)."""
+    global _POOL
+    if _POOL is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strapdown")
+    return _POOL
+
+
+def _spans(n: int) -> list[tuple[int, int]]:
+    """Sample ranges [s, e] (inclusive, consecutive spans share e = next s)."""
+    if n < _PARALLEL_MIN:
+        return [(0, n - 1)]
+    mid = int(n * 0.52)  # the later span also stitches its quaternions: give it a little less
+    return [(0, mid), (mid, n - 1)]
+
+
+def _run_serial(spans, fn) -> None:
+    for sp in spans:
+        fn(sp)
+
+
+def _run_parallel(spans, fn) -> None:
+    jobs = [_pool().submit(fn, sp) for sp in spans[1:]]
+    fn(spans[0])
+    for j in jobs:
+        j.result()
+
+
+class _Outputs:
+    """Preallocated result arrays that the spans fill in place (F order, (N, 3))."""
+
+    def __init__(self, n: int, euler_seq: str | None):
+        f3 = lambda: np.empty((n, 3), order="F")  # noqa: E731
+        self.omega, self.alpha = f3(), f3()
+        self.quaternion = np.empty((n, 4), order="F")
+        self.quaternion_norm = np.empty(n)
+        self.dcm9 = np.empty((3, 3, n))
+        self.acceleration, self.velocity, self.position = f3(), f3(), f3()
+        self.angular_velocity, self.angular_acceleration = f3(), f3()
+        self.euler_seq = euler_seq
+        self.euler = None if euler_seq is None else f3()
+        self._stitched: dict[int, int] = {}  # span start → first sample still relative
+
+
+def _context(sp: tuple[int, int], n: int) -> tuple[int, int]:
+    s, e = sp
+    return max(s - _CONTEXT, 0), min(e + 1 + _CONTEXT, n)
+
+
+def _attitude_span(sp, t, omega, alpha_meas, from_alpha, method, q0, out: _Outputs) -> None:
+    """Steps 1–2 on samples [s, e]: ω, α at the samples, increments, quaternions relative to q_s."""
+    s, e = sp
+    a, b = _context(sp, t.shape[0])
+    tt = t[a:b]
+    w = np.asfortranarray(omega[a:b])  # column-major: see reconstruct()
+    al = np.asfortranarray(alpha_meas[a:b]) if alpha_meas is not None else node_derivative(tt, w)
+    rates = attitude.BodyRates(tt, w, al, from_alpha)
+    dq = attitude.increments(rates, method)[s - a : e - a]
+    # A later span starts from identity and leaves its shared first sample to the span before.
+    k = 0 if s == 0 else 1
+    start = np.asarray(q0, dtype=float) if s == 0 else np.array([1.0, 0.0, 0.0, 0.0])
+    out.quaternion[s + k : e + 1] = quat.cumulative_product(start, dq)[k:]
+    out.omega[s + k : e + 1] = w[s - a + k : e - a + 1]
+    out.alpha[s + k : e + 1] = al[s - a + k : e - a + 1]
+
+
+def _stitch_attitude(spans, out: _Outputs, upto: int | None = None) -> None:
+    """q on a later span = q at its first sample (from the span before) ⊗ its relative q.
+
+    With ``upto``, only the first ``upto`` samples after each boundary (the context
+    the span before needs); :func:`_kinematics_span` does the rest in parallel.
+    """
+    for s, e in spans[1:]:
+        hi = e + 1 if upto is None else min(s + 1 + upto, e + 1)
+        out.quaternion[s + 1 : hi] = quat.multiply(out.quaternion[s], out.quaternion[s + 1 : hi])
+        out._stitched[s] = hi
+
+
+def _kinematics_span(sp, t, acc_b, accel_kind, g, out: _Outputs) -> None:
+    """Steps 3–5 on [s, e]: DCM, Euler angles, inertial axes, v and p relative to sample s."""
+    s, e = sp
+    n = t.shape[0]
+    a, b = _context(sp, n)
+    q = out.quaternion
+    done = out._stitched.get(s)
+    if done is not None and done < e + 1:
+        q[done : e + 1] = quat.multiply(q[s], q[done : e + 1])
+    hi = e + 1 if e == n - 1 else e  # the shared boundary sample is written by the later span
+    dcm = quat.to_dcm(q[a:b])  # (N', 3, 3) view of a (3, 3, N') array
+    out.dcm9[:, :, s:hi] = np.moveaxis(dcm, 0, -1)[:, :, s - a : hi - a]
+    c = dcm[s - a : hi - a]
+    out.quaternion_norm[s:hi] = quat.norm(q[s:hi])
+    translation.rotate(c, out.omega[s:hi], out=out.angular_velocity[s:hi])
+    translation.rotate(c, out.alpha[s:hi], out=out.angular_acceleration[s:hi])
+    if out.euler is not None:
+        euler.angles_from_dcm(c, q[s:hi], out.euler_seq, out=out.euler[s:hi])
+    acc_i = translation.inertial_acceleration(dcm, np.asfortranarray(acc_b[a:b]), accel_kind, g)
+    out.acceleration[s:hi] = acc_i[s - a : hi - a]
+    # Velocity and position relative to sample s, with v(t_s) = 0; the span's true
+    # v(t_s), p(t_s) and v(t_s)(t − t_s) are added when stitching.  Sample s itself
+    # belongs to the span before (it is 0 relative to this span).
+    interp = Hermite(t[a:b], acc_i)
+    dv = interp.increments(s - a, e - a)
+    v_rel = np.empty((e - s + 1, 3), order="F")
+    v_rel[0] = 0.0
+    np.cumsum(dv, axis=0, out=v_rel[1:])
+    dp = interp.double_increments(v_rel[:-1], s - a, e - a)
+    np.cumsum(dp, axis=0, out=out.position[s + 1 : e + 1])
+    out.velocity[s + 1 : e + 1] = v_rel[1:]
+    if s == 0:
+        out.velocity[0] = 0.0
+        out.position[0] = 0.0
+
+
+def _stitch_translation(spans, t, out: _Outputs, v0, p0) -> None:
+    """Absolute v and p: add each span's starting v, p and v (t − t_s), in order."""
+    vs = np.asarray(v0, dtype=float)
+    ps = np.asarray(p0, dtype=float)
+    for s, e in spans:
+        k = 0 if s == 0 else 1
+        if s > 0:
+            vs, ps = out.velocity[s].copy(), out.position[s].copy()  # absolute: stitched already
+        v = out.velocity[s + k : e + 1]
+        p = out.position[s + k : e + 1]
+        p += ps
+        for i in range(3):
+            if vs[i] != 0.0:
+                p[:, i] += vs[i] * (t[s + k : e + 1] - t[s])
+        v += vs
 
 
 def _alpha_estimator(window_s: float | None):
@@ -223,6 +399,7 @@ def reconstruct(
     rest: tuple[float, float] | str | None = None,
     level_from_rest: bool = False,
     start: float | None = None,
+    euler_seq: str | None = "ZYX",
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -259,6 +436,10 @@ def reconstruct(
         is the state there.  Bias and levelling still use the rest window of the
         whole trial, so a trial can be integrated from the start of movement with
         the bias of the rest before it.
+    euler_seq : str or None
+        Euler sequence whose angles are computed with the reconstruction
+        (Becker's step 3); any other sequence is computed on first request by
+        :meth:`Reconstruction.euler`.  None skips it.
 
     Returns
     -------
@@ -274,26 +455,36 @@ def reconstruct(
     """
     if method not in attitude.METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {attitude.METHODS}")
+    if euler_seq is not None:
+        euler.check_sequence(euler_seq)
     trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
-    # Column-major (N, 3) copies: every step below works column by column, and
-    # contiguous columns make the whole pipeline about twice as fast at N = 1e6.
-    col = lambda a: None if a is None else np.asfortranarray(a)  # noqa: E731
-    rates = attitude.body_rates(
-        t, col(trial.gyro), col(trial.angular_accel), initial.angular_velocity, _alpha_estimator(alpha_window)
-    )
-    check_finite("angular_accel (estimated)", rates.alpha, trial.name)
-    # Step 2: orientation quaternion, norm carried.
-    q = attitude.integrate(initial.orientation, rates, method)
-    qn = quat.norm(q)
-    # Step 3: direction cosines (Euler angles on demand).
-    c = quat.to_dcm(q)
-    # Step 4: to inertial axes.
-    a = translation.inertial_acceleration(c, col(trial.accel), trial.accel_kind, g)
-    w_i = translation.rotate(c, rates.omega)
-    al_i = translation.rotate(c, rates.alpha)
-    # Step 5: velocity and position.
-    v, p = translation.integrate(t, a, initial.velocity, initial.position)
+    n = t.shape[0]
+    # Column-major (N, 3) copies: every step works column by column, and
+    # contiguous columns make the pipeline about twice as fast at N = 1e6.
+    # (The spans convert their own slices, in parallel.)
+    acc_b = trial.accel
+    alpha_meas = trial.angular_accel
+    # Step 1: body angular velocity (integrated from α if that is all we have).
+    if trial.gyro is not None:
+        omega, from_alpha = trial.gyro, False
+    else:
+        omega = attitude.omega_from_alpha(t, np.asfortranarray(alpha_meas), initial.angular_velocity)
+        from_alpha = True
+    if alpha_meas is None and alpha_window is not None:
+        alpha_meas = _alpha_estimator(alpha_window)(t, omega)  # global: its window may be long
+    spans = _spans(n)
+    if len(spans) > 1:
+        _keep_freed_memory()
+    out = _Outputs(n, euler_seq)
+    run = _run_parallel if len(spans) > 1 else _run_serial
+    # Steps 1–2 per span: rates between samples, increments, chained quaternions.
+    run(spans, lambda sp: _attitude_span(sp, t, omega, alpha_meas, from_alpha, method, initial.orientation, out))
+    _stitch_attitude(spans, out, upto=_CONTEXT)
+    check_finite("angular_accel (estimated)", out.alpha, trial.name)
+    # Steps 3–5 per span: DCM, Euler angles, inertial axes, velocity and position.
+    run(spans, lambda sp: _kinematics_span(sp, t, acc_b, trial.accel_kind, g, out))
+    _stitch_translation(spans, t, out, initial.velocity, initial.position)
     settings = {
         "method": method,
         "gravity_m_s2": g.tolist(),
@@ -305,23 +496,25 @@ def reconstruct(
         "start_s": None if start is None else float(start),
         **info,
     }
+    cache = {} if euler_seq is None else {("euler", euler_seq): out.euler}
     return Reconstruction(
         time=t,
-        position=p,
-        velocity=v,
-        acceleration=a,
-        quaternion=q,
-        quaternion_norm=qn,
-        dcm=c,
-        angular_velocity=w_i,
-        angular_acceleration=al_i,
-        angular_velocity_body=rates.omega,
-        angular_acceleration_body=rates.alpha,
+        position=out.position,
+        velocity=out.velocity,
+        acceleration=out.acceleration,
+        quaternion=out.quaternion,
+        quaternion_norm=out.quaternion_norm,
+        dcm=np.moveaxis(out.dcm9, -1, 0),
+        angular_velocity=out.angular_velocity,
+        angular_acceleration=out.angular_acceleration,
+        angular_velocity_body=out.omega,
+        angular_acceleration_body=out.alpha,
         method=method,
         gravity=g,
         trial=trial,
         initial=initial,
         settings=settings,
+        _cache=cache,
     )
 
 

@@ -52,7 +52,7 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
     n = t.shape[0]
     m = min(points, n)
     dt = np.diff(t)
-    h = float(np.median(dt))
+    h = float(t[-1] - t[0]) / (n - 1)  # the mean step: equals every step on a uniform grid
     if m == 5 and n >= 10 and np.max(np.abs(dt - h)) <= 1e-9 * h:
         # Uniform grid: the centred stencil on shifted slices, ~30× faster than
         # the general weights below; the ends use the general one-sided weights.
@@ -138,14 +138,42 @@ class Hermite:
         y, m, h = self.y, self.slope, self.h
         return h * (a00 * y[:-1] + a01 * y[1:] + h * (a10 * m[:-1] + a11 * m[1:]))
 
-    def cumulative_integral(self, y0: np.ndarray) -> np.ndarray:
-        """``y0 + ∫_{t_0}^{t_k} y dt`` at every sample, shape (N, 3)."""
-        y, m, h = self.y, self.slope, self.h
+    def increments(self, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """``∫_{t_k}^{t_{k+1}} y dt`` of intervals k = lo … hi−1 (all by default), (K, 3).
+
+        The end-corrected trapezoid ``h/2 (y_k + y_{k+1}) + h²/12 (ẏ_k − ẏ_{k+1})``.
+        """
+        hi = self.h.shape[0] if hi is None else hi
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
         inc = m[:-1] - m[1:]
         inc *= h / 6.0
         inc += y[:-1]
         inc += y[1:]
         inc *= 0.5 * h
+        return inc
+
+    def double_increments(self, v: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """``p_{k+1} − p_k`` of intervals lo … hi−1 for ṗ = v, v̇ = y, given v at their left nodes.
+
+        ``Δp = h v_k + h² (7/20 y_k + 3/20 y_{k+1}) + h³ (ẏ_k/20 − ẏ_{k+1}/30)``, the
+        exact double integral of the cubic.
+        """
+        hi = self.h.shape[0] if hi is None else hi
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
+        inc = m[:-1] / 20.0
+        inc -= m[1:] / 30.0
+        inc *= h
+        inc += 0.35 * y[:-1]
+        inc += 0.15 * y[1:]
+        inc *= h
+        inc += v
+        inc *= h
+        return inc
+
+    def cumulative_integral(self, y0: np.ndarray) -> np.ndarray:
+        """``y0 + ∫_{t_0}^{t_k} y dt`` at every sample, shape (N, 3)."""
+        y = self.y
+        inc = self.increments()
         out = np.empty_like(y)
         out[0] = y0
         np.cumsum(inc, axis=0, out=out[1:])
@@ -160,15 +188,8 @@ class Hermite:
         ``Δp = h v_k + h² (7/20 y_k + 3/20 y_{k+1}) + h³ (ẏ_k/20 − ẏ_{k+1}/30)``,
         the exact double integral of the cubic.
         """
-        y, m, h = self.y, self.slope, self.h
-        inc = m[:-1] / 20.0
-        inc -= m[1:] / 30.0
-        inc *= h
-        inc += 0.35 * y[:-1]
-        inc += 0.15 * y[1:]
-        inc *= h
-        inc += v[:-1]
-        inc *= h
+        y = self.y
+        inc = self.double_increments(v[:-1])
         out = np.empty_like(y)
         out[0] = y0
         np.cumsum(inc, axis=0, out=out[1:])
@@ -205,7 +226,7 @@ class LocalPolynomial:
         k = np.arange(n - 1)
         self.start = np.clip(k - (m // 2 - 1), 0, n - m)
         dt = self.h
-        hm = float(np.median(dt))
+        hm = float(self.t[-1] - self.t[0]) / (n - 1)  # mean step (a median would cost a sort)
         self.uniform = bool(np.max(np.abs(dt - hm)) <= 1e-9 * hm)
         if self.uniform:
             # Node positions in units of h depend only on where the stencil starts

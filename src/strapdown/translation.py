@@ -17,13 +17,14 @@ from .sampled import Hermite
 __all__ = ["rotate", "inertial_acceleration", "integrate"]
 
 
-def rotate(dcm: np.ndarray, v_body: np.ndarray) -> np.ndarray:
+def rotate(dcm: np.ndarray, v_body: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``C v`` for (N, 3, 3) and (N, 3): body-axis vectors in inertial axes.
 
     Column-wise multiply-adds into an F-ordered result: several times faster than
     ``einsum("nij,nj->ni")`` at N = 1e6 here.
     """
-    out = np.empty(v_body.shape, order="F")
+    if out is None:
+        out = np.empty(v_body.shape, order="F")
     vx, vy, vz = v_body[:, 0], v_body[:, 1], v_body[:, 2]
     for i in range(3):
         out[:, i] = dcm[:, i, 0] * vx + dcm[:, i, 1] * vy + dcm[:, i, 2] * vz

@@ -91,7 +91,7 @@ def summary(loaded: Loaded, rec: Any, seq: str = "ZYX") -> str:
         + (", magnetometer" if tr.magnetometer is not None else ""),
         f"method     {rec.method}, gravity {np.round(rec.gravity, 5).tolist()} m/s^2",
     ]
-    e = np.degrees(rec.euler(seq)[-1])
+    e = np.degrees(rec.euler(seq)[-1]) + 0.0  # + 0.0 prints −0 as 0
     lines += [
         f"final      position {np.array2string(rec.position[-1], precision=4)} m, "
         f"velocity {np.array2string(rec.velocity[-1], precision=4)} m/s",

@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         opts = {"euler_seq": args.euler_seq, "progress": progress_factory(rec.n, args.quiet)}
         if str(args.output).lower().endswith(".mcap"):
-            opts.update(initial=rec.initial, truth=loaded.truth, meta={"source": loaded.meta.get("source")})
+            keep = ("source", "scenario", "params", "description")  # provenance, not bulky extra columns
+            opts.update(initial=rec.initial, truth=loaded.truth, meta={k: loaded.meta[k] for k in keep if k in loaded.meta})
         out = write(args.output, rec.trial, rec, **opts)
         if not args.quiet:
             print(f"wrote      {out}")

@@ -1,0 +1,121 @@
+"""``strapdown info FILE``: what a CSV or MCAP file holds.
+
+Channels (topics), message types, counts, rate, duration, gaps and metadata,
+as text or ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..trial import InputError
+
+__all__ = ["register", "run", "describe", "format_text"]
+
+
+def _timing_s(t: np.ndarray) -> dict[str, Any]:
+    """Rate, jitter and gaps (steps > 1.5 × median) of a time vector in seconds."""
+    if t.shape[0] < 2:
+        return {"samples": int(t.shape[0])}
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    gaps = np.flatnonzero(dt > 1.5 * med)
+    return {"samples": int(t.shape[0]), "duration_s": float(t[-1] - t[0]), "rate_hz": 1.0 / med,
+            "median_dt_s": med, "jitter_rms_s": float(np.sqrt(np.mean((dt - med) ** 2))),
+            "jitter_max_s": float(np.max(np.abs(dt - med))), "gaps": int(gaps.shape[0]),
+            "gap_list": [{"after_message": int(k), "t_s": float(t[k] - t[0]), "dt_s": float(dt[k])}
+                         for k in gaps[:10]]}
+
+
+def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
+    """A JSON-able description of a ``.mcap`` or ``.csv`` file."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix == ".mcap":
+        from ..io.mcap import info_mcap
+
+        return info_mcap(path, progress=read_opts.get("progress", "auto"))
+    if suffix == ".csv":
+        from ..io import read
+
+        loaded = read(path, **{k: v for k, v in read_opts.items() if k != "progress"})
+        tr = loaded.trial
+        channels = {}
+        for ch in ("accel", "gyro", "angular_accel", "magnetometer"):
+            a = getattr(tr, ch)
+            if a is not None:
+                channels[ch] = {"type": "(N, 3) float64", "count": int(a.shape[0]),
+                                "units": {"accel": "m/s^2", "gyro": "rad/s", "angular_accel": "rad/s^2",
+                                          "magnetometer": "uT"}[ch]}
+        meta = {k: v for k, v in loaded.meta.items() if not isinstance(v, np.ndarray)}
+        return {"path": str(path), "format": "csv", "accel_kind": tr.accel_kind, "channels": channels,
+                "timing": _timing_s(tr.time), "metadata": meta}
+    raise InputError(f"{path}: unknown file type '{suffix}' (expected .csv or .mcap)")
+
+
+def _rate_line(tm: dict[str, Any]) -> str:
+    if "rate_hz" not in tm:
+        return f"{tm.get('samples', 0)} sample(s)"
+    s = (f"{tm['rate_hz']:.6g} Hz, {tm['duration_s']:.6g} s, jitter rms {tm['jitter_rms_s']:.3g} s "
+         f"(max {tm['jitter_max_s']:.3g} s), {tm['gaps']} gap(s)")
+    for g in tm.get("gap_list", [])[:3]:
+        s += f"; gap of {g['dt_s']:.6g} s after message {g['after_message']} (t = {g['t_s']:.6g} s)"
+    return s
+
+
+def format_text(d: dict[str, Any]) -> str:
+    """The human-readable form of :func:`describe`'s result."""
+    lines = [f"{d['path']} ({d['format'].upper()})"]
+    if d["format"] == "mcap":
+        lines.append(f"profile {d.get('profile')!r}, written by {d.get('library')!r}")
+        if d.get("truncated"):
+            lines.append(f"TRUNCATED: {d['truncated']}")
+        width = max([len(t) for t in d["topics"]] + [5])
+        lines.append(f"{'topic':<{width}}  {'type':<34} {'count':>8}  timing")
+        for name, t in d["topics"].items():
+            timing = _rate_line(t["timing"]) if "timing" in t else t.get("unsupported", "")
+            lines.append(f"{name:<{width}}  {t['type']:<34} {t['count']:>8}  {timing}")
+    else:
+        lines.append(f"accel kind {d['accel_kind']}; {_rate_line(d['timing'])}")
+        for name, c in d["channels"].items():
+            lines.append(f"  {name:<14} {c['type']}  {c['count']} samples  [{c['units']}]")
+    meta = d.get("metadata") or {}
+    if meta:
+        lines.append("metadata")
+        for name, rec in meta.items():
+            if isinstance(rec, dict):
+                lines.append(f"  {name}")
+                for k, v in rec.items():
+                    lines.append(f"    {k}: {json.dumps(v, default=str)}")
+            else:
+                lines.append(f"  {name}: {json.dumps(rec, default=str)}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    opts: dict[str, Any] = {"progress": False if args.json else "auto"}
+    if getattr(args, "units", None):
+        opts["units"] = dict(kv.split("=", 1) for kv in args.units.split(","))
+    d = describe(args.file, **opts)
+    print(json.dumps(d, indent=2, default=str) if args.json else format_text(d))
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "info",
+        help="show the channels, counts, rate, gaps and metadata of a CSV or MCAP file",
+        description="Describe a CSV or MCAP file: channels or topics, message types, counts, sample rate, "
+        "duration, jitter, gaps and metadata.",
+    )
+    p.add_argument("file", metavar="FILE", help=".mcap or .csv file")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--units", default=None, metavar="Q=UNIT[,Q=UNIT]", help="CSV: units of columns without any")
+    p.set_defaults(func=run)

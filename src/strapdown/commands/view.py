@@ -1,0 +1,135 @@
+"""``strapdown view IN`` and ``strapdown demo``: the viser web viewer.
+
+``view`` shows a CSV, an MCAP or a scenario name; ``demo`` needs no argument and
+shows the embedded sled recording (or the ``sled`` scenario when the recording
+is not there, e.g. an installed wheel without ``recordings/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["register", "load", "demo_input", "run_view", "run_demo"]
+
+RECORDINGS = Path(__file__).resolve().parents[3] / "recordings"
+DEMO_FILE = RECORDINGS / "sled.mcap"
+
+
+def load(spec: str) -> Any:
+    """Load IN (a CSV, an MCAP or a scenario name) as a :class:`strapdown.io.Loaded`."""
+    try:
+        from .common import load_input  # the shared loader (lead)
+    except ImportError:
+        load_input = _load_input_fallback
+    return load_input(spec)
+
+
+def _load_input_fallback(spec: str) -> Any:
+    """Used only until ``commands/common.py`` exists: file by extension, else a scenario."""
+    import strapdown as sd
+
+    if spec in sd.scenarios.NAMES:
+        return _scenario_loaded(spec)
+    return sd.read(spec)
+
+
+def _scenario_loaded(name: str) -> Any:
+    import strapdown as sd
+    from strapdown.io import Loaded
+
+    sc = sd.scenarios.get(name)
+    return Loaded(trial=sc.trial, initial=sc.initial, truth=sc.truth,
+                  meta={"gravity_m_s2": [float(g) for g in sc.gravity], "source": f"scenario:{name}"})
+
+
+def demo_input() -> Any:
+    """The demo trial: ``recordings/sled.mcap`` if present and readable, else the sled scenario."""
+    if DEMO_FILE.exists():
+        try:
+            return load(str(DEMO_FILE))
+        except Exception as exc:  # noqa: BLE001 - the demo must start on a fresh machine regardless
+            print(f"strapdown: {DEMO_FILE.name} did not load ({exc}); showing the sled scenario", file=sys.stderr)
+    return _scenario_loaded("sled")
+
+
+def _add_server_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default="127.0.0.1",
+                   help="interface to bind (default 127.0.0.1; 0.0.0.0 exposes the viewer to your network)")
+    p.add_argument("--port", type=int, default=8080,
+                   help="port to try first; if busy the next free one is used (the printed URL is right)")
+    p.add_argument("--export", metavar="FILE.viser", default=None,
+                   help="write an offline scene recording instead of serving (see docs: ?playbackPath=)")
+    p.add_argument("--export-client", metavar="DIR", default=None,
+                   help="with --export: also copy viser's static web client to DIR and put the file in it")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``view`` and ``demo`` subcommands."""
+    p = subparsers.add_parser("view", help="show a trial in the browser (viser): replay, plots, gimbal lessons",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", metavar="IN", help="CSV or MCAP file, or a scenario name (coning, tumble, sled, ...)")
+    _add_server_options(p)
+    p.set_defaults(func=run_view)
+    d = subparsers.add_parser("demo", help="open the built-in sled demo in the browser (no arguments needed)",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_server_options(d)
+    d.set_defaults(func=run_demo)
+
+
+def _run(loaded: Any, args: argparse.Namespace) -> int:
+    if args.export:
+        from ..viz.viser_export import export_viser, write_client
+
+        out = Path(args.export)
+        if args.export_client:
+            site = write_client(args.export_client)
+            out = site / out.name
+        export_viser(loaded, out)
+        print(f"strapdown: wrote {out}")
+        if args.export_client:
+            print(f"  open: python -m http.server -d {args.export_client} 8000 --bind 127.0.0.1  then "
+                  f"http://127.0.0.1:8000/?playbackPath=/{out.name}")
+        else:
+            print("  to watch it: viser-build-client --out-dir site && cp it into site/, serve site/ and open "
+                  f"/?playbackPath=/{out.name}")
+        return 0
+    from ..viz.viser_app import serve
+
+    return serve(loaded, host=args.host, port=args.port)
+
+
+def _fail(exc: BaseException, what: str) -> int:
+    print(f"strapdown: error: {what}: {exc}", file=sys.stderr)
+    return 2
+
+
+def run_view(args: argparse.Namespace) -> int:
+    """``strapdown view IN``: load, then serve (or export); exit 2 on bad input."""
+    try:
+        loaded = load(args.input)
+    except (ValueError, OSError) as exc:  # InputError is a ValueError
+        return _fail(exc, f"cannot load {args.input!r}")
+    try:
+        return _run(loaded, args)
+    except ValueError as exc:  # e.g. the engine rejects the trial's own settings
+        return _fail(exc, f"cannot show {args.input!r}")
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """``strapdown demo``: the embedded sled trial."""
+    return _run(demo_input(), args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``view``/``demo`` without the full CLI (``python -m strapdown.commands.view``)."""
+    parser = argparse.ArgumentParser(prog="strapdown")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

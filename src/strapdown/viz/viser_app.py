@@ -1,0 +1,132 @@
+"""The viser web app: one server, one shared trial, one view per browser tab.
+
+Entry points: :class:`ViserApp` (start, :meth:`ViserApp.url`, :meth:`ViserApp.stop`)
+and :func:`serve` (the blocking loop behind ``strapdown view`` and ``strapdown demo``).
+
+Threads: viser runs GUI callbacks in its thread pool; one playback thread here
+advances every playing tab at ``fps`` and sends each tab's frame in one atomic
+batch.  Each tab's state is guarded by its own lock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from .viser_model import Model
+from .viser_nodes import add_shared_scene, body_mesh
+from .viser_panel import ClientView
+
+__all__ = ["ViserApp", "serve"]
+
+
+class ViserApp:
+    """A running viser server showing one trial.
+
+    Parameters
+    ----------
+    loaded : strapdown.io.Loaded
+        The trial (and initial state, truth, meta) to show.
+    host : str
+        Interface to bind; 127.0.0.1 by default (viser's own default is 0.0.0.0).
+    port : int
+        Wished port; viser silently takes the next free one, see :meth:`port`.
+    fps : float
+        Playback frame rate per tab (scene updates/s).
+    mesh : str
+        Body mesh name for :func:`strapdown.viz.assets.load_mesh`.
+    """
+
+    def __init__(self, loaded: Any, host: str = "127.0.0.1", port: int = 8080, fps: float = 40.0,
+                 mesh: str = "sensor_box", verbose: bool = False) -> None:
+        import viser
+
+        self.model = Model(loaded)
+        self.default = self.model.result(self.model.default_settings)  # computed before any tab connects
+        self.mesh = body_mesh(mesh)
+        self.fps = fps
+        self.views: dict[int, ClientView] = {}
+        self._views_lock = threading.Lock()
+        self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        self.server.gui.configure_theme(control_width="large", show_share_button=False)
+        add_shared_scene(self.server.scene, self.model.layout)
+        self._stop = threading.Event()
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._thread = threading.Thread(target=self._playback, name="playback", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ clients
+    def _connect(self, client: Any) -> None:
+        view = ClientView(client, self.model, self.mesh, self.default)
+        with self._views_lock:
+            self.views[client.client_id] = view
+
+    def _disconnect(self, client: Any) -> None:
+        with self._views_lock:
+            self.views.pop(client.client_id, None)
+
+    def view_list(self) -> list[ClientView]:
+        """Views of the connected tabs, oldest first."""
+        with self._views_lock:
+            return [self.views[k] for k in sorted(self.views)]
+
+    # ------------------------------------------------------------------ playback
+    def _playback(self) -> None:
+        period = 1.0 / self.fps
+        last = time.perf_counter()
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            dt, last = now - last, now
+            for view in self.view_list():
+                try:
+                    view.tick(dt)
+                except Exception:  # noqa: BLE001 - a tab closing mid-frame must not stop the others
+                    pass
+            # Sleep to the next frame boundary (why not a fixed sleep: a slow frame would drift the rate).
+            spare = period - (time.perf_counter() - now)
+            if spare > 0:
+                self._stop.wait(spare)
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def port(self) -> int:
+        """The port actually bound (may differ from the one asked for)."""
+        return int(self.server.get_port())
+
+    @property
+    def url(self) -> str:
+        """``http://host:port/`` to open in a browser."""
+        host = self.server.get_host()
+        return f"http://{host}:{self.port}/"
+
+    def stop(self) -> None:
+        """Stop playback and the server; frees the port."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.server.stop()
+        self.model.close()
+
+
+def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print) -> int:
+    """Run the app until Ctrl-C or SIGTERM; return the exit code (0)."""
+    import signal
+
+    done = threading.Event()
+
+    def on_signal(signum, _frame):  # noqa: ANN001 - signal handler signature
+        done.set()
+
+    # Installed before the URL is printed: whoever reads the URL may signal at once.
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    app = ViserApp(loaded, host=host, port=port)
+    print_fn(f"strapdown: showing {app.model.name} at {app.url}  (Ctrl-C to stop)", flush=True)
+    try:
+        while not done.wait(0.5):
+            pass
+    finally:
+        app.stop()
+    print_fn("strapdown: viewer stopped", flush=True)
+    return 0

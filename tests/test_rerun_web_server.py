@@ -1,0 +1,60 @@
+"""strapdown.viz.rerun_web: the rerun web viewer binary as a loopback-only child process."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+import rerun as rr
+
+import strapdown as sd
+from strapdown.viz import rerun_view as rv
+from strapdown.viz.rerun_web import RerunWebViewer, ViewerError, free_port, port_in_use
+from conftest import rerun_binary, require
+from test_rerun_view import _listen_addresses
+
+
+@pytest.fixture(scope="module")
+def rrd(tmp_path_factory):
+    sc = sd.scenarios.get("sculling")
+    rec = sd.reconstruct(sc.trial, sc.initial, gravity=sc.gravity)
+    rr.set_strict_mode(True)
+    return rv.save_rrd(tmp_path_factory.mktemp("web") / "s.rrd", sc.trial, rec, euler=False)
+
+
+def test_serves_on_loopback_only_and_stops_by_pid(rrd, sandbox_home):
+    require(rerun_binary() is not None, "rerun CLI binary not found")
+    v = RerunWebViewer(rrd).start()
+    try:
+        assert v.running
+        assert _listen_addresses(v.web_port) == {"127.0.0.1"}
+        assert _listen_addresses(v.grpc_port) == {"127.0.0.1"}
+        assert v.url.startswith(f"http://127.0.0.1:{v.web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1")
+    finally:
+        pid = v.proc.pid
+        v.stop()
+    assert not v.running
+    assert not port_in_use(v.web_port) and not port_in_use(v.grpc_port)
+    with pytest.raises(ProcessLookupError):
+        import os
+
+        os.kill(pid, 0)
+
+
+def test_missing_recording_is_refused_before_starting(tmp_path):
+    with pytest.raises(ViewerError, match="no such recording"):
+        RerunWebViewer(tmp_path / "nope.rrd").start()
+
+
+def test_busy_port_is_refused_not_silently_changed(rrd):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        with pytest.raises(ViewerError, match=f"port {busy}"):
+            RerunWebViewer(rrd, web_port=busy).start()
+
+
+def test_free_port_is_bindable():
+    p = free_port()
+    assert not port_in_use(p)
