@@ -52,7 +52,7 @@ def _keep_freed_memory() -> None:
     A 1M-sample reconstruction allocates ~1 GB of short-lived arrays; with
     glibc's defaults each comes from fresh pages, and the page faults cost 0.2 s
     of a 0.43 s run here (measured: 35,000 minor faults per run; with this, 2).
-    The price is that the process keeps its peak heap until exit.  Set
+    The price is up to 256 MiB of freed memory kept by the process.  Set
     ``STRAPDOWN_NO_MALLOPT=1`` to leave malloc alone.  No-op off glibc.
     """
     global _MALLOPT_DONE
@@ -65,8 +65,8 @@ def _keep_freed_memory() -> None:
         libc = ctypes.CDLL("libc.so.6")
         m_trim_threshold, m_top_pad, m_mmap_threshold = -1, -2, -3
         libc.mallopt(m_mmap_threshold, 32 << 20)  # glibc's maximum: arrays ≤ 32 MiB come from the heap
-        libc.mallopt(m_trim_threshold, 1 << 30)
-        libc.mallopt(m_top_pad, 64 << 20)
+        libc.mallopt(m_trim_threshold, 256 << 20)  # keep at most 256 MiB free at the heap top
+        libc.mallopt(m_top_pad, 16 << 20)
     except (OSError, AttributeError):
         pass
 

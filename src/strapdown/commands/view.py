@@ -14,45 +14,37 @@ from typing import Any
 
 __all__ = ["register", "load", "demo_input", "run_view", "run_demo"]
 
-RECORDINGS = Path(__file__).resolve().parents[3] / "recordings"
-DEMO_FILE = RECORDINGS / "sled.mcap"
+DEMO_RECORDING = "sled.mcap"
 
 
 def load(spec: str) -> Any:
     """Load IN (a CSV, an MCAP or a scenario name) as a :class:`strapdown.io.Loaded`."""
-    try:
-        from .common import load_input  # the shared loader (lead)
-    except ImportError:
-        load_input = _load_input_fallback
+    from .common import load_input
+
     return load_input(spec)
 
 
-def _load_input_fallback(spec: str) -> Any:
-    """Used only until ``commands/common.py`` exists: file by extension, else a scenario."""
-    import strapdown as sd
-
-    if spec in sd.scenarios.NAMES:
-        return _scenario_loaded(spec)
-    return sd.read(spec)
-
-
 def _scenario_loaded(name: str) -> Any:
-    import strapdown as sd
-    from strapdown.io import Loaded
+    """A scenario as a Loaded (kept for callers of the earlier name)."""
+    from .common import from_scenario
 
-    sc = sd.scenarios.get(name)
-    return Loaded(trial=sc.trial, initial=sc.initial, truth=sc.truth,
-                  meta={"gravity_m_s2": [float(g) for g in sc.gravity], "source": f"scenario:{name}"})
+    return from_scenario(name)
 
 
 def demo_input() -> Any:
-    """The demo trial: ``recordings/sled.mcap`` if present and readable, else the sled scenario."""
-    if DEMO_FILE.exists():
-        try:
-            return load(str(DEMO_FILE))
-        except Exception as exc:  # noqa: BLE001 - the demo must start on a fresh machine regardless
-            print(f"strapdown: {DEMO_FILE.name} did not load ({exc}); showing the sled scenario", file=sys.stderr)
-    return _scenario_loaded("sled")
+    """The demo trial: the shipped ``recordings/sled.mcap`` if found and readable, else the sled scenario."""
+    from ..resources import find_resource
+
+    try:
+        path = find_resource("recordings", DEMO_RECORDING)
+    except FileNotFoundError as exc:
+        print(f"strapdown: {exc}; showing the sled scenario", file=sys.stderr)
+        return _scenario_loaded("sled")
+    try:
+        return load(str(path))
+    except Exception as exc:  # noqa: BLE001 - the demo must start on a fresh machine regardless
+        print(f"strapdown: {path.name} did not load ({exc}); showing the sled scenario", file=sys.stderr)
+        return _scenario_loaded("sled")
 
 
 def _add_server_options(p: argparse.ArgumentParser) -> None:
@@ -119,8 +111,16 @@ def run_view(args: argparse.Namespace) -> int:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """``strapdown demo``: the embedded sled trial."""
-    return _run(demo_input(), args)
+    """``strapdown demo``: print the reconstruction summary of the embedded sled trial, then show it."""
+    import strapdown as sd
+
+    from .common import summary
+
+    loaded = demo_input()
+    gravity = loaded.meta.get("gravity_m_s2", sd.DEFAULT_GRAVITY)
+    rec = sd.reconstruct(loaded.trial, loaded.initial, gravity=gravity)
+    print(summary(loaded, rec), flush=True)
+    return _run(loaded, args)
 
 
 def main(argv: list[str] | None = None) -> int:
