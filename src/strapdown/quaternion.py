@@ -192,7 +192,7 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis], axis=-1)
 
 
-def to_dcm(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+def to_dcm(q: np.ndarray, out: np.ndarray | None = None, norm_out: np.ndarray | None = None) -> np.ndarray:
     """Direction-cosine matrix ``C`` (body → inertial) of quaternions, (..., 4) → (..., 3, 3).
 
     ``C = R(q/|q|)``: the rotation ``v ↦ q ⊗ v ⊗ q⁻¹``, orthonormal whatever the
@@ -202,13 +202,17 @@ def to_dcm(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
     The result may be a strided view (each entry ``C[..., i, j]`` contiguous),
     which is what the engine's column-wise rotations want.  ``out``, if given,
-    is a (3, 3, N) array to fill (for (N, 4) input).
+    is a (3, 3, N) array to fill (for (N, 4) input); ``norm_out``, if given, an
+    (N,) array that receives |q| (computed here anyway).
     """
     q = np.asarray(q, dtype=float)
     lead = q.shape[:-1]
     flat = q.reshape(-1, 4)
     w, x, y, z = flat[:, 0], flat[:, 1], flat[:, 2], flat[:, 3]
-    s = 2.0 / (w * w + x * x + y * y + z * z)
+    n2 = w * w + x * x + y * y + z * z
+    if norm_out is not None:
+        np.sqrt(n2, out=norm_out)
+    s = 2.0 / n2
     xs, ys, zs = x * s, y * s, z * s
     wx, wy, wz = w * xs, w * ys, w * zs
     xx, xy, xz = x * xs, x * ys, x * zs

@@ -164,15 +164,20 @@ def _kinematics_span(sp, t, acc_b, accel_kind, g, out: _Outputs) -> None:
     if done is not None and done < e + 1:
         q[done : e + 1] = quat.multiply(q[s], q[done : e + 1])
     hi = e + 1 if e == n - 1 else e  # the shared boundary sample is written by the later span
-    dcm = quat.to_dcm(q[a:b])  # (N', 3, 3) view of a (3, 3, N') array
-    out.dcm9[:, :, s:hi] = np.moveaxis(dcm, 0, -1)[:, :, s - a : hi - a]
-    c = dcm[s - a : hi - a]
-    out.quaternion_norm[s:hi] = quat.norm(q[s:hi])
+    # DCM straight into the result for [s, hi); the few context samples on each side
+    # (needed only for the slopes of a(t)) get their own small DCMs.
+    quat.to_dcm(q[s:hi], out=out.dcm9[:, :, s:hi], norm_out=out.quaternion_norm[s:hi])
+    c = np.moveaxis(out.dcm9[:, :, s:hi], -1, 0)
     translation.rotate(c, out.omega[s:hi], out=out.angular_velocity[s:hi])
     translation.rotate(c, out.alpha[s:hi], out=out.angular_acceleration[s:hi])
     if out.euler is not None:
         euler.angles_from_dcm(c, q[s:hi], out.euler_seq, out=out.euler[s:hi])
-    acc_i = translation.inertial_acceleration(dcm, np.asfortranarray(acc_b[a:b]), accel_kind, g)
+    f = np.asfortranarray(acc_b[a:b])
+    acc_i = np.empty((b - a, 3), order="F")
+    for lo, up, dcm in ((a, s, None), (s, hi, c), (hi, b, None)):
+        if up > lo:
+            dcm = quat.to_dcm(q[lo:up]) if dcm is None else dcm
+            translation.inertial_acceleration(dcm, f[lo - a : up - a], accel_kind, g, out=acc_i[lo - a : up - a])
     out.acceleration[s:hi] = acc_i[s - a : hi - a]
     # Velocity and position relative to sample s, with v(t_s) = 0; the span's true
     # v(t_s), p(t_s) and v(t_s)(t − t_s) are added when stitching.  Sample s itself

@@ -32,7 +32,7 @@ def rotate(dcm: np.ndarray, v_body: np.ndarray, out: np.ndarray | None = None) -
 
 
 def inertial_acceleration(
-    dcm: np.ndarray, accel_body: np.ndarray, accel_kind: str, gravity: np.ndarray
+    dcm: np.ndarray, accel_body: np.ndarray, accel_kind: str, gravity: np.ndarray, out: np.ndarray | None = None
 ) -> np.ndarray:
     """Inertial acceleration a = C f + g (specific force) or C a_b (kinematic), (N, 3) m/s².
 
@@ -42,8 +42,10 @@ def inertial_acceleration(
     accel_body : (N, 3) m/s², body axes
     accel_kind : {"specific_force", "kinematic"}
     gravity : (3,) m/s², inertial gravity vector (e.g. (0, 0, −9.80665) for z up)
+    out : (N, 3), optional
+        Array to write into (F order keeps the columns contiguous).
     """
-    a = rotate(dcm, accel_body)
+    a = rotate(dcm, accel_body, out=out)
     if accel_kind == "specific_force":
         g = np.asarray(gravity, dtype=float)
         for i in range(3):

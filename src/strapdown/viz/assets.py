@@ -296,13 +296,20 @@ def load_mesh(name: str, directory: Path | None = None) -> Mesh:
         The arrays are read-only and shared between calls (loaded once).
     """
     _check_name(name)
-    return _load_cached(name, str(Path(directory or ASSETS_DIR)))
+    if directory is None:
+        from ..resources import find_resource
+
+        try:  # the checkout's assets/, or <prefix>/share/strapdown/assets after pip install
+            directory = find_resource("assets", f"{name}.glb").parent
+        except FileNotFoundError:
+            directory = ASSETS_DIR
+    return _load_cached(name, str(Path(directory)))
 
 
 @lru_cache(maxsize=16)
 def _load_cached(name: str, directory: str) -> Mesh:
     p = asset_path(name, Path(directory))
-    # A wheel install has no repository-level assets/: the generator is the source of truth.
+    # Not shipped where we looked: the generator is the source of truth.
     m = from_glb(p.read_bytes()) if p.exists() else build_mesh(name)
     for a in m:
         if a is not None:
