@@ -100,9 +100,10 @@ def format_text(d: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .common import read_options
+
     opts: dict[str, Any] = {"progress": False if args.json else "auto"}
-    if getattr(args, "units", None):
-        opts["units"] = dict(kv.split("=", 1) for kv in args.units.split(","))
+    opts.update({k: v for k, v in read_options(args, args.file).items() if k == "units"})
     d = describe(args.file, **opts)
     print(json.dumps(d, indent=2, default=str) if args.json else format_text(d))
     return 0
