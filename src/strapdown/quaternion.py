@@ -294,7 +294,9 @@ def _prefix(c):
     return tuple(out)
 
 
-def cumulative_product(q0: np.ndarray, increments: np.ndarray) -> np.ndarray:
+def cumulative_product(
+    q0: np.ndarray, increments: np.ndarray, out: np.ndarray | None = None, include_first: bool = True
+) -> np.ndarray:
     """Orientation history ``q_k = q₀ ⊗ Δq₀ ⊗ Δq₁ ⊗ … ⊗ Δq_{k−1}``.
 
     The product is sequential by nature; it is evaluated as a work-efficient
@@ -307,10 +309,14 @@ def cumulative_product(q0: np.ndarray, increments: np.ndarray) -> np.ndarray:
         Initial orientation, scalar first (any norm: it is carried).
     increments : array_like, shape (N−1, 4)
         Per-interval right-multiplied increments, body frame.
+    out : ndarray, shape (N, 4) or (N−1, 4), optional
+        Array to write into (saves a copy of the result).
+    include_first : bool
+        False drops ``q_0`` (the result then has N−1 rows).
 
     Returns
     -------
-    ndarray, shape (N, 4)
+    ndarray, shape (N, 4) (or (N−1, 4) without the first)
         ``q_0 … q_{N−1}``.
 
     Examples
@@ -322,8 +328,9 @@ def cumulative_product(q0: np.ndarray, increments: np.ndarray) -> np.ndarray:
     q0 = np.asarray(q0, dtype=float)
     d = np.asarray(increments, dtype=float)
     comps = [np.concatenate([[q0[i]], d[:, i]]) for i in range(4)]
-    out = _prefix(tuple(np.ascontiguousarray(x) for x in comps))
-    res = np.empty((out[0].shape[0], 4), order="F")
+    cols = _prefix(tuple(np.ascontiguousarray(x) for x in comps))
+    k = 0 if include_first else 1
+    res = np.empty((cols[0].shape[0] - k, 4), order="F") if out is None else out
     for i in range(4):
-        res[:, i] = out[i]
+        res[:, i] = cols[i][k:]
     return res

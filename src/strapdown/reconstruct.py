@@ -137,7 +137,7 @@ def _attitude_span(sp, t, omega, alpha_meas, from_alpha, method, q0, out: _Outpu
     # A later span starts from identity and leaves its shared first sample to the span before.
     k = 0 if s == 0 else 1
     start = np.asarray(q0, dtype=float) if s == 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    out.quaternion[s + k : e + 1] = quat.cumulative_product(start, dq)[k:]
+    quat.cumulative_product(start, dq, out=out.quaternion[s + k : e + 1], include_first=(k == 0))
     out.omega[s + k : e + 1] = w[s - a + k : e - a + 1]
     out.alpha[s + k : e + 1] = al[s - a + k : e - a + 1]
 
