@@ -30,8 +30,8 @@ def test_hermite_integrals_are_exact_for_cubics_with_exact_slopes():
     t = T_IRREGULAR
     y = np.stack([t**3, t**2, t], 1)
     h = Hermite(t, y, np.stack([3 * t**2, 2 * t, np.ones_like(t)], 1))
-    v = h.cumulative_integral(np.zeros(3))
-    p = h.cumulative_double_integral(np.zeros(3), v)
+    v = np.concatenate([np.zeros((1, 3)), np.cumsum(h.increments(), axis=0)])
+    p = np.concatenate([np.zeros((1, 3)), np.cumsum(h.double_increments(v[:-1]), axis=0)])
     t0 = t[0]
     np.testing.assert_allclose(v[:, 0], (t**4 - t0**4) / 4, atol=1e-16)
     np.testing.assert_allclose(p[:, 0], (t**5 - t0**5) / 20 - t0**4 / 4 * (t - t0), atol=1e-16)

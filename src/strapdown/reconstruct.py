@@ -465,9 +465,8 @@ def reconstruct(
     trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
     n = t.shape[0]
-    # Column-major (N, 3) copies: every step works column by column, and
-    # contiguous columns make the pipeline about twice as fast at N = 1e6.
-    # (The spans convert their own slices, in parallel.)
+    # Every step works column by column; the spans copy their slices to column-major
+    # (N, 3) arrays, in parallel, which makes the pipeline about twice as fast at N = 1e6.
     acc_b = trial.accel
     alpha_meas = trial.angular_accel
     # Step 1: body angular velocity (integrated from α if that is all we have).

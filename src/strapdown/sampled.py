@@ -170,32 +170,6 @@ class Hermite:
         inc *= h
         return inc
 
-    def cumulative_integral(self, y0: np.ndarray) -> np.ndarray:
-        """``y0 + ∫_{t_0}^{t_k} y dt`` at every sample, shape (N, 3)."""
-        y = self.y
-        inc = self.increments()
-        out = np.empty_like(y)
-        out[0] = y0
-        np.cumsum(inc, axis=0, out=out[1:])
-        out[1:] += y0
-        return out
-
-    def cumulative_double_integral(self, y0: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``p_k`` with ``p_0 = y0`` and ``ṗ = v``, ``v̇ = y``, at every sample, shape (N, 3).
-
-        ``v`` is the cumulative integral at the samples (from
-        :meth:`cumulative_integral`); per interval
-        ``Δp = h v_k + h² (7/20 y_k + 3/20 y_{k+1}) + h³ (ẏ_k/20 − ẏ_{k+1}/30)``,
-        the exact double integral of the cubic.
-        """
-        y = self.y
-        inc = self.double_increments(v[:-1])
-        out = np.empty_like(y)
-        out[0] = y0
-        np.cumsum(inc, axis=0, out=out[1:])
-        out[1:] += y0
-        return out
-
 
 class LocalPolynomial:
     """Per-interval degree-(m−1) Lagrange reconstruction of a sampled signal.

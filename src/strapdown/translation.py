@@ -4,17 +4,17 @@ The accelerometer sample f_k is rotated with the attitude *of the same instant*,
 ``a_k = C_k f_k + g`` (specific force) or ``a_k = C_k a_b,k`` (kinematic), so
 no half-step attitude lag leaks gravity into the velocity — the error
 rectangle-rule integrators make.  ``a(t)`` is rebuilt between samples with the
-4th-order Hermite interpolant and integrated exactly, once for velocity and
-twice for position, so translation has the same order as attitude.
+4th-order Hermite interpolant (:class:`strapdown.sampled.Hermite`) and
+integrated exactly, once for velocity and twice for position, so translation
+has the same order as attitude; :mod:`strapdown.reconstruct` sums those
+per-interval increments span by span.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .sampled import Hermite
-
-__all__ = ["rotate", "inertial_acceleration", "integrate"]
+__all__ = ["rotate", "inertial_acceleration"]
 
 
 def rotate(dcm: np.ndarray, v_body: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -52,16 +52,3 @@ def inertial_acceleration(
             if g[i] != 0.0:
                 a[:, i] += g[i]
     return a
-
-
-def integrate(
-    t: np.ndarray, accel: np.ndarray, v0: np.ndarray, p0: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity (m/s) and position (m), each (N, 3), from inertial acceleration samples.
-
-    Exact integrals of the piecewise-cubic Hermite interpolant of ``accel``.
-    """
-    interp = Hermite(t, accel)
-    v = interp.cumulative_integral(np.asarray(v0, dtype=float))
-    p = interp.cumulative_double_integral(np.asarray(p0, dtype=float), v)
-    return v, p
