@@ -13,23 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ..io.timing import timing
 from ..trial import InputError
 
 __all__ = ["register", "run", "describe", "format_text"]
-
-
-def _timing_s(t: np.ndarray) -> dict[str, Any]:
-    """Rate, jitter and gaps (steps > 1.5 × median) of a time vector in seconds."""
-    if t.shape[0] < 2:
-        return {"samples": int(t.shape[0])}
-    dt = np.diff(t)
-    med = float(np.median(dt))
-    gaps = np.flatnonzero(dt > 1.5 * med)
-    return {"samples": int(t.shape[0]), "duration_s": float(t[-1] - t[0]), "rate_hz": 1.0 / med,
-            "median_dt_s": med, "jitter_rms_s": float(np.sqrt(np.mean((dt - med) ** 2))),
-            "jitter_max_s": float(np.max(np.abs(dt - med))), "gaps": int(gaps.shape[0]),
-            "gap_list": [{"after_message": int(k), "t_s": float(t[k] - t[0]), "dt_s": float(dt[k])}
-                         for k in gaps[:10]]}
 
 
 def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
@@ -56,7 +43,7 @@ def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
                                           "magnetometer": "uT"}[ch]}
         meta = {k: v for k, v in loaded.meta.items() if not isinstance(v, np.ndarray)}
         return {"path": str(path), "format": "csv", "accel_kind": tr.accel_kind, "channels": channels,
-                "timing": _timing_s(tr.time), "metadata": meta}
+                "timing": timing(tr.time), "metadata": meta}
     raise InputError(f"{path}: unknown file type '{suffix}' (expected .csv or .mcap)")
 
 

@@ -20,6 +20,7 @@ from ..trial import InitialState, InputError, Trial
 from . import Loaded, cdr
 from .mcap_common import TruncatedError, _progress
 from .mcapfile import MESSAGE_HEAD, CorruptFile, Truncated, at, message_counts, scan
+from .timing import timing
 from .topics import BY_NAME
 
 __all__ = ["read_mcap", "info_mcap"]
@@ -165,19 +166,8 @@ def _schema_problem(schema, channel, type_: str) -> str | None:
 
 
 def _timing(ns: np.ndarray) -> dict[str, Any]:
-    if ns.shape[0] < 2:
-        return {"samples": int(ns.shape[0])}
-    dt = np.diff(ns).astype(np.float64) / 1e9
-    med = float(np.median(dt))
-    gaps = np.flatnonzero(dt > 1.5 * med)
-    return {
-        "samples": int(ns.shape[0]), "duration_s": float((ns[-1] - ns[0]) / 1e9),
-        "rate_hz": 1.0 / med if med > 0 else float("inf"), "median_dt_s": med,
-        "jitter_rms_s": float(np.sqrt(np.mean((dt - med) ** 2))), "jitter_max_s": float(np.max(np.abs(dt - med))),
-        "gaps": int(gaps.shape[0]),
-        "gap_list": [{"after_message": int(k), "t_s": float((ns[k] - ns[0]) / 1e9), "dt_s": float(dt[k])}
-                     for k in gaps[:10]],
-    }
+    """Timing of int64 nanosecond stamps (see :func:`strapdown.io.timing.timing`)."""
+    return timing(ns, per_second=1e9)
 
 
 class _Scan:
