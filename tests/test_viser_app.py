@@ -15,12 +15,13 @@ import pytest
 
 import strapdown as sd
 from strapdown.commands import view as view_cmd
+from strapdown.commands.common import from_scenario
 from strapdown.viz.viser_model import CHANNELS, Model, Settings
 from strapdown.viz.viser_plots import chart_data
 
 
 def _loaded(name="tumble"):
-    return view_cmd._scenario_loaded(name)
+    return from_scenario(name)
 
 
 def test_model_caches_and_shares_results():

@@ -36,6 +36,7 @@ from . import quaternion as quat
 __all__ = [
     "SEQUENCES",
     "check_sequence",
+    "intrinsic_axes",
     "angles",
     "rates",
     "accelerations",
@@ -71,8 +72,9 @@ def check_sequence(seq: str) -> str:
     return seq
 
 
-def _intrinsic(seq: str) -> tuple[tuple[int, int, int], bool]:
-    """Axis indices of the equivalent intrinsic sequence and whether angles are reversed."""
+def intrinsic_axes(seq: str) -> tuple[tuple[int, int, int], bool]:
+    """Axis indices (x=0, y=1, z=2) of the intrinsic sequence equivalent to ``seq``, and
+    whether its angles are reversed (lower-case extrinsic ``"abc"`` is intrinsic ``"CBA"``)."""
     check_sequence(seq)
     if seq.isupper():
         return tuple(_AX[c] for c in seq.lower()), False
@@ -192,7 +194,7 @@ def jacobian(theta: np.ndarray, seq: str = "ZYX") -> tuple[np.ndarray, np.ndarra
     ``theta`` is given in ``seq`` order; for extrinsic sequences the columns refer
     to the reversed (intrinsic-equivalent) angle order.
     """
-    (a, b, c), rev = _intrinsic(seq)
+    (a, b, c), rev = intrinsic_axes(seq)
     th = np.asarray(theta, dtype=float).reshape(-1, 3)
     if rev:
         th = th[:, ::-1]
@@ -223,7 +225,7 @@ def rates(theta: np.ndarray, omega_body: np.ndarray, seq: str = "ZYX") -> np.nda
     """
     j1, j2, j3, _ = jacobian(theta, seq)
     x, _ = _solve(j1, j2, j3, np.asarray(omega_body, dtype=float).reshape(-1, 3))
-    return x[:, ::-1] if _intrinsic(seq)[1] else x
+    return x[:, ::-1] if intrinsic_axes(seq)[1] else x
 
 
 def accelerations(theta: np.ndarray, omega_body: np.ndarray, alpha_body: np.ndarray, seq: str = "ZYX") -> np.ndarray:
@@ -237,14 +239,23 @@ def accelerations(theta: np.ndarray, omega_body: np.ndarray, alpha_body: np.ndar
     with np.errstate(invalid="ignore", over="ignore"):  # inf/NaN exactly at lock, by design
         jdot = -d[:, 2:3] * np.cross(e_c, d[:, 0:1] * j1 + d[:, 1:2] * j2) - (d[:, 0] * d[:, 1])[:, None] * np.cross(j2, j1)
         x, _ = _solve(j1, j2, j3, np.asarray(alpha_body, dtype=float).reshape(-1, 3) - jdot)
-    return x[:, ::-1] if _intrinsic(seq)[1] else x
+    return x[:, ::-1] if intrinsic_axes(seq)[1] else x
 
 
 def singularity_distance(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
-    """Distance to gimbal lock (rad), shape (N,): ``arcsin |det J(θ)|``; 0 at lock."""
-    j1, j2, j3, _ = jacobian(theta, seq)
-    det = np.sum(j1 * np.cross(j2, j3), axis=1)
-    return np.arcsin(np.clip(np.abs(det), 0.0, 1.0))
+    """Distance to gimbal lock (rad) of angles (..., 3) in ``seq``, shape (...); 0 at lock.
+
+    Equal to ``arcsin |det J(θ)|``, written from the middle angle wrapped to [0, π]
+    (any unwrapped angle works, as Euler-angle integration produces):
+    Tait–Bryan ``|π/2 − θ₂|``, proper Euler ``min(θ₂, π − θ₂)``.  Direct, it keeps full
+    precision far from lock, where arcsin of a determinant near 1 loses half the digits.
+    """
+    check_sequence(seq)
+    th = np.asarray(theta, dtype=float)
+    mid = np.abs(np.arctan2(np.sin(th[..., 1]), np.cos(th[..., 1])))
+    if seq[0].lower() == seq[2].lower():
+        return np.minimum(mid, np.pi - mid)
+    return np.abs(np.pi / 2 - mid)
 
 
 def to_quaternion(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
@@ -310,7 +321,7 @@ def integrate(
     Where ``det J`` is exactly zero it is clamped to ±1e-12 so the result stays
     finite (and visibly wrong) instead of turning into NaN.
     """
-    (a, b, c), rev = _intrinsic(seq)
+    (a, b, c), rev = intrinsic_axes(seq)
     t = np.asarray(time, dtype=float)
     w = np.asarray(omega_body, dtype=float)
     wm = np.asarray(omega_mid, dtype=float)

@@ -28,10 +28,10 @@ from conftest import wait_until as _wait  # noqa: E402
 
 @pytest.fixture(scope="module")
 def app():
-    from strapdown.commands.view import _scenario_loaded
+    from strapdown.commands.common import from_scenario
     from strapdown.viz.viser_app import ViserApp
 
-    a = ViserApp(_scenario_loaded("tumble"), host="127.0.0.1", port=8600)
+    a = ViserApp(from_scenario("tumble"), host="127.0.0.1", port=8600)
     yield a
     a.stop()
 
@@ -158,11 +158,11 @@ def test_bad_setting_shows_error_and_keeps_result(app, chromium):
 
 
 def test_export_plays_offline(app, chromium, tmp_path, artifacts):
-    from strapdown.commands.view import _scenario_loaded
+    from strapdown.commands.common import from_scenario
     from strapdown.viz.viser_export import export_viser, write_client
 
     site = write_client(tmp_path / "site")
-    export_viser(_scenario_loaded("tumble"), site / "tumble.viser", max_frames=90)
+    export_viser(from_scenario("tumble"), site / "tumble.viser", max_frames=90)
     handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(site))
     httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     threading.Thread(target=httpd.serve_forever, daemon=True).start()

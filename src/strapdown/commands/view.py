@@ -12,23 +12,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["register", "load", "demo_input", "run_view", "run_demo"]
+from .common import from_scenario, load_input
+
+__all__ = ["register", "demo_input", "run_view", "run_demo"]
 
 DEMO_RECORDING = "sled.mcap"
-
-
-def load(spec: str) -> Any:
-    """Load IN (a CSV, an MCAP or a scenario name) as a :class:`strapdown.io.Loaded`."""
-    from .common import load_input
-
-    return load_input(spec)
-
-
-def _scenario_loaded(name: str) -> Any:
-    """A scenario as a Loaded (kept for callers of the earlier name)."""
-    from .common import from_scenario
-
-    return from_scenario(name)
 
 
 def demo_input() -> Any:
@@ -39,12 +27,12 @@ def demo_input() -> Any:
         path = find_resource("recordings", DEMO_RECORDING)
     except FileNotFoundError as exc:
         print(f"strapdown: {exc}; showing the sled scenario", file=sys.stderr)
-        return _scenario_loaded("sled")
+        return from_scenario("sled")
     try:
-        return load(str(path))
+        return load_input(str(path))
     except Exception as exc:  # noqa: BLE001 - the demo must start on a fresh machine regardless
         print(f"strapdown: {path.name} did not load ({exc}); showing the sled scenario", file=sys.stderr)
-        return _scenario_loaded("sled")
+        return from_scenario("sled")
 
 
 def _add_server_options(p: argparse.ArgumentParser) -> None:
@@ -101,7 +89,7 @@ def _fail(exc: BaseException, what: str) -> int:
 def run_view(args: argparse.Namespace) -> int:
     """``strapdown view IN``: load, then serve (or export); exit 2 on bad input."""
     try:
-        loaded = load(args.input)
+        loaded = load_input(args.input)
     except (ValueError, OSError) as exc:  # InputError is a ValueError
         return _fail(exc, f"cannot load {args.input!r}")
     try:

@@ -38,7 +38,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .. import quaternion as quat
-from . import assets
+from . import assets, scene
 
 __all__ = [
     "euler_for",
@@ -201,12 +201,8 @@ class _Sender:
 
 
 def _decimate(points: np.ndarray, max_vertices: int = MAX_LINE_VERTICES) -> np.ndarray:
-    """Every k-th vertex (and the last) so the static line stays light in the viewer."""
-    n = len(points)
-    if n <= max_vertices:
-        return points
-    idx = np.unique(np.r_[np.arange(0, n, int(np.ceil(n / (max_vertices - 1)))), n - 1])
-    return points[idx]
+    """Evenly spaced vertices (first and last kept) so the static line stays light in the viewer."""
+    return points[scene.decimate_indices(len(points), max_vertices)]
 
 
 def _nice_scale(max_len: float, target: float) -> float:

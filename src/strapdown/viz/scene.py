@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import quaternion as quat
+from ..euler import intrinsic_axes, singularity_distance
 
 __all__ = [
     "decimate_indices",
@@ -37,7 +38,6 @@ __all__ = [
     "unit_wxyz",
 ]
 
-_AX = {"x": 0, "y": 1, "z": 2}
 AXIS_COLORS = ((220, 60, 60), (60, 180, 75), (60, 110, 230))
 """RGB per body axis x, y, z (the usual red, green, blue)."""
 
@@ -228,19 +228,6 @@ def unit_wxyz(q: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- gimbal
-def intrinsic_axes(seq: str) -> tuple[tuple[int, int, int], bool]:
-    """Axis indices of the intrinsic sequence equivalent to ``seq`` and whether angles reverse.
-
-    Upper case is intrinsic (scipy): ``C = R_A(θ₁) R_B(θ₂) R_C(θ₃)``; lower-case extrinsic
-    ``"abc"`` equals intrinsic ``"CBA"`` with the angles reversed.
-    """
-    if len(seq) != 3 or not (seq.isupper() or seq.islower()) or any(c not in _AX for c in seq.lower()):
-        raise ValueError(f"unknown Euler sequence {seq!r}")
-    if seq.isupper():
-        return tuple(_AX[c] for c in seq.lower()), False  # type: ignore[return-value]
-    return tuple(_AX[c] for c in seq[::-1]), True  # type: ignore[return-value]
-
-
 def is_proper(seq: str) -> bool:
     """True for proper Euler sequences (first axis = last axis, e.g. ``"ZXZ"``)."""
     return seq[0].lower() == seq[2].lower()
@@ -322,15 +309,10 @@ def pivot_colors(seq: str) -> list[tuple[int, int, int]]:
 def lock_distance(angles: np.ndarray, seq: str) -> np.ndarray:
     """Distance to gimbal lock (rad) of Euler angles (..., 3) in ``seq``; 0 at lock.
 
-    Tait–Bryan: π/2 − |θ₂| (lock at θ₂ = ±90°); proper Euler: min(|θ₂|, π − |θ₂|)
-    (lock at 0° and 180°).  Equals :func:`strapdown.euler.singularity_distance`
-    (``arcsin |det J|``), written out here so the sandbox needs no Jacobian.
+    The engine's :func:`strapdown.euler.singularity_distance`: π/2 − |θ₂| for
+    Tait–Bryan (lock at ±90°), min(|θ₂|, π − |θ₂|) for proper Euler (lock at 0°, 180°).
     """
-    th = np.asarray(angles, dtype=float)
-    mid = np.abs(np.arctan2(np.sin(th[..., 1]), np.cos(th[..., 1])))  # wrap to [0, π]
-    if is_proper(seq):
-        return np.minimum(mid, np.pi - mid)
-    return np.abs(np.pi / 2 - mid)
+    return singularity_distance(angles, seq)
 
 
 def lock_threshold_hint() -> float:
