@@ -29,6 +29,19 @@ def require(condition: bool, reason: str) -> None:
     pytest.skip(reason)
 
 
+def import_or_require(module: str, reason: str):
+    """Import ``module``; if it is missing skip the calling test module (fail under STRAPDOWN_REQUIRE_ALL=1)."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        msg = f"{module} not importable ({exc}): {reason}"
+        if REQUIRE_ALL:
+            pytest.fail(f"required part missing (STRAPDOWN_REQUIRE_ALL=1): {msg}", pytrace=False)
+        pytest.skip(msg, allow_module_level=True)
+
+
 @pytest.fixture
 def shared_data() -> Path:
     """``../shared/data`` beside the checkout (real recordings by others, not committed)."""

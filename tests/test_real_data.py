@@ -85,7 +85,7 @@ def test_broad_raw_gyro_without_bias_removal_exceeds_8_deg_at_60s(shared_data, t
 @pytest.mark.parametrize("trial", TRIALS)
 def test_broad_read_csv_gives_the_numpy_arrays(shared_data, trial):
     """The project's CSV reader, once it exists, reads these files to the same arrays."""
-    csv = pytest.importorskip("strapdown.io.csv", reason="strapdown.io.csv not written yet")
+    from strapdown.io import csv
     b = read_broad(shared_data, trial)
     loaded = csv.read_csv(shared_data / BROAD_TRIALS[trial])
     got = getattr(loaded, "trial", loaded)

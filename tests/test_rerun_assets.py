@@ -59,7 +59,7 @@ def test_head_has_its_nose_on_plus_x():
 
 def test_glb_is_valid_gltf_for_third_party_readers():
     """trimesh reads our GLB with glTF's y-up axes: body z (up) is glTF y."""
-    trimesh = pytest.importorskip("trimesh")
+    import trimesh  # a declared dependency
     m = assets.build_mesh("head")
     tm = trimesh.load(assets.asset_path("head"), process=False, force="mesh")
     assert tm.vertices.shape == m.vertices.shape

@@ -18,10 +18,10 @@ from urllib.parse import urlparse
 import pytest
 
 from conftest import CHROMIUM_ARGS as ARGS
-from conftest import ROOT, rerun_binary, require, wait_until
+from conftest import ROOT, import_or_require, rerun_binary, require, wait_until
 
 pytestmark = pytest.mark.browser
-playwright_sync = pytest.importorskip("playwright.sync_api")
+playwright_sync = import_or_require("playwright.sync_api", "pip install playwright (the test extra)")
 
 # The viewer's own copy of the active recording, base64 so it crosses the CDP bridge intact.
 SAVE_RECORDING_JS = """() => {

@@ -20,10 +20,12 @@ import pytest
 
 pytestmark = pytest.mark.browser
 
-playwright_sync = pytest.importorskip("playwright.sync_api")
 
-from conftest import CHROMIUM_ARGS as ARGS  # noqa: E402
+from conftest import CHROMIUM_ARGS as ARGS
+from conftest import import_or_require  # noqa: E402
 from conftest import wait_until as _wait  # noqa: E402
+
+playwright_sync = import_or_require("playwright.sync_api", "pip install playwright (the test extra)")
 
 
 @pytest.fixture(scope="module")
