@@ -1,0 +1,125 @@
+"""Atomic, symlink-safe file output: every file strapdown writes goes through here.
+
+A write goes to a fresh temporary file in the target's own folder, created with
+``O_CREAT | O_EXCL`` by :func:`tempfile.mkstemp` (so a symlink planted under a
+predictable name is never followed), and is moved over the target with
+:func:`os.replace` only once it is complete.  An interrupted write (an exception,
+Ctrl-C, or SIGTERM) removes the temporary file and leaves any previous file
+untouched.  An existing target keeps its permission bits; a new one gets the
+usual ``0o666 & ~umask``.  Two concurrent writes to one target each produce a
+complete file and the last ``os.replace`` wins: the result is always one of
+them, never a mixture.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import stat
+import tempfile
+import threading
+from pathlib import Path
+from typing import Iterator
+
+from ..trial import InputError
+
+__all__ = ["atomic_output", "check_output_path"]
+
+_LIVE: set[str] = set()  # temporary files being written, removed on SIGTERM
+_LOCK = threading.Lock()
+_HANDLER_INSTALLED = False
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised in a subprocess test
+    for p in list(_LIVE):
+        with contextlib.suppress(OSError):
+            os.unlink(p)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _install_sigterm_cleanup() -> None:
+    global _HANDLER_INSTALLED
+    if _HANDLER_INSTALLED or threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    _HANDLER_INSTALLED = True
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output_path(path: str | Path) -> Path:
+    """Fail early, before any work, if ``path`` cannot be written.
+
+    Raises :class:`~strapdown.trial.InputError` naming the problem: the folder is
+    missing, is not a folder, is not writable, or ``path`` is a directory.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.exists():
+        raise InputError(f"{path}: output folder '{folder}' does not exist")
+    if not folder.is_dir():
+        raise InputError(f"{path}: '{folder}' is not a folder")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a file")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{path}: output folder '{folder}' is not writable")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path, mode: str = "wb") -> Iterator[tuple[Path, object]]:
+    """Open a temporary file beside ``path``; on success it replaces ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file.
+    mode : {"wb", "w"}
+        Binary or text (UTF-8, ``newline=""``) mode for the yielded file object.
+
+    Yields
+    ------
+    (tmp_path, fileobj)
+        The temporary file's path (for writers that want a name, close ``fileobj``
+        first or write through it) and an open file object.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> with atomic_output(d / "x.txt", "w") as (_, f):
+    ...     _ = f.write("hello")
+    >>> (d / "x.txt").read_text()
+    'hello'
+    """
+    path = check_output_path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        old_mode = stat.S_IMODE(os.stat(path).st_mode) if path.exists() else None
+    except OSError:
+        old_mode = None
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    _install_sigterm_cleanup()
+    with _LOCK:
+        _LIVE.add(tmp)
+    ok = False
+    try:
+        fh = os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": ""} if "b" not in mode else {}))
+        with fh:
+            yield Path(tmp), fh
+        os.chmod(tmp, old_mode if old_mode is not None else 0o666 & ~_umask())
+        os.replace(tmp, path)
+        ok = True
+    finally:
+        with _LOCK:
+            _LIVE.discard(tmp)
+        if not ok:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
