@@ -37,7 +37,7 @@ def test_xio_vendor_headers_are_recognised(tmp_path):
     lo = read_csv(p)
     assert lo.trial.gyro[0, 2] == pytest.approx(1.0, rel=1e-15)
     assert lo.trial.magnetometer[0].tolist() == [15.0, 0.0, -40.0]
-    assert lo.meta["units"]["gyr_x"] == "deg/s"
+    assert lo.meta["units"]["gyro"] == "deg/s"
 
 
 def test_units_flag_applies_to_columns_without_units(tmp_path):
@@ -48,13 +48,13 @@ def test_units_flag_applies_to_columns_without_units(tmp_path):
 
 def test_unknown_unit_names_file_and_column(tmp_path):
     p = write(tmp_path, "time,acc_x [furlong],acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,1,0,0,1\n")
-    with pytest.raises(sd.InputError, match=r"in.csv: column 2 'acc_x \[furlong\]' has unknown unit 'furlong'"):
+    with pytest.raises(sd.InputError, match=r"in.csv: column 2 'acc_x \[furlong\]': unknown unit 'furlong' for accel"):
         read_csv(p)
 
 
 def test_unit_of_the_wrong_quantity_is_an_error(tmp_path):
     p = write(tmp_path, "time,acc_x [deg/s],acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,1,0,0,1\n")
-    with pytest.raises(sd.InputError, match="is a gyro unit, not a accel unit"):
+    with pytest.raises(sd.InputError, match="unit 'deg/s' is a gyro unit, not a accel unit"):
         read_csv(p)
 
 
@@ -65,7 +65,7 @@ def test_incomplete_channel_names_the_missing_column(tmp_path):
 
 
 def test_missing_rate_channels_is_an_error(tmp_path):
-    p = write(tmp_path, "time,acc_x,acc_y,acc_z\n0,0,0,1\n1,0,0,1\n")
+    p = write(tmp_path, "time,acc_x,acc_y,acc_z\n0,0,0,9.8\n1,0,0,9.8\n")
     with pytest.raises(sd.InputError, match="need gyr_x..z .* or angacc_x..z"):
         read_csv(p)
 
@@ -89,7 +89,7 @@ def test_time_going_backwards_names_the_line(tmp_path):
 
 
 def test_extra_columns_are_kept_not_dropped(tmp_path):
-    p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,opt_qw\n0,0,0,1,0,0,1,0.5\n1,0,0,1,0,0,1,nan\n")
+    p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,opt_qw\n0,0,0,9.8,0,0,1,0.5\n1,0,0,9.8,0,0,1,nan\n")
     extra = read_csv(p).meta["extra_columns"]
     assert extra["opt_qw"][0] == 0.5 and np.isnan(extra["opt_qw"][1])
 
@@ -117,9 +117,9 @@ def test_output_columns_are_documented_names_with_units():
     assert len(names) == len(set(names))
 
 
-def test_failed_write_leaves_no_partial_file(tmp_path):
+def test_missing_output_folder_is_named_before_any_work(tmp_path):
     sc = sd.scenarios.get("sled", rate_hz=1000.0)
     target = tmp_path / "missing_dir" / "out.csv"
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(sd.InputError, match=r"out.csv: output folder '.*missing_dir' does not exist$"):
         write_csv(target, sc.trial)
-    assert not target.exists() and not target.with_name("out.csv.tmp").exists()
+    assert not target.parent.exists()

@@ -50,23 +50,61 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     """Options every command that reads IN understands."""
     g = p.add_argument_group("input")
     g.add_argument("--units", default=None, metavar="Q=UNIT[,Q=UNIT]",
-                   help="units of CSV columns whose header has none, e.g. 'gyro=deg/s,accel=g,time=ms'")
+                   help="units of columns whose file declares none, e.g. 'gyro=deg/s,accel=g,time=ms' "
+                   "(quantities time, accel, gyro, angacc, mag); a declared unit that disagrees is an error")
     g.add_argument("--accel-kind", choices=("specific_force", "kinematic"), default=None,
-                   help="what the acceleration columns of a CSV mean (default specific_force)")
+                   help="what the acceleration columns mean (default: as the file says, else specific_force)")
     g.add_argument("--topic", default=None, help="MCAP: IMU topic to read when there are several")
+    g.add_argument("--columns", default=None, metavar="KEY=COL[;COL;COL],...",
+                   help="column map for other CSV layouts, e.g. 'time=Timestamp,acc=AccX;AccY;AccZ,gyr=GyrX;GyrY;GyrZ' "
+                   "(keys time, counter, acc, gyr, angacc, mag, ref_q (w;x;y;z), ref_p)")
+    g.add_argument("--sensor", default=None, metavar="NAME",
+                   help="which sensor of a file with several (strapdown info FILE lists them)")
+    g.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="sample rate for files without time stamps (a sample counter or none)")
+    g.add_argument("--dedupe", action="store_true", help="drop samples whose time stamp repeats (keep the first)")
+    g.add_argument("--sort", action="store_true", help="sort samples whose time stamps go backwards")
+    g.add_argument("--time-offset", type=float, default=None, metavar="S",
+                   help="seconds added to the reference stream's stamps (strapdown info estimates it)")
+    g.add_argument("--reference", default=None, metavar="FILE",
+                   help="a reference orientation file to attach (OpenSim/OpenSense .sto)")
 
 
 def read_options(args: argparse.Namespace, spec: str) -> dict[str, Any]:
-    """Reader keyword arguments from the parsed input options, for the file type of ``spec``."""
-    suffix = Path(spec).suffix.lower()
+    """Reader keyword arguments from the parsed input options, for the file type of ``spec``.
+
+    Raises :class:`InputError` for malformed ``--units`` / ``--columns`` (one line).
+    """
+    p = Path(spec)
     opts: dict[str, Any] = {}
-    if suffix == ".csv":
-        if getattr(args, "units", None):
-            opts["units"] = dict(kv.split("=", 1) for kv in args.units.split(","))
-        if getattr(args, "accel_kind", None):
-            opts["accel_kind"] = args.accel_kind
-    elif suffix == ".mcap" and getattr(args, "topic", None):
-        opts["topic"] = args.topic
+    if not p.exists():
+        return opts  # a scenario name: nothing to read
+    is_mcap = p.suffix.lower() == ".mcap"
+    if not is_mcap:
+        from ..io.detect import detect
+
+        is_mcap = p.is_file() and detect(p) == "mcap"
+    if getattr(args, "dedupe", False):
+        opts["dedupe"] = True
+    if getattr(args, "sort", False):
+        opts["sort"] = True
+    if is_mcap:
+        if getattr(args, "topic", None):
+            opts["topic"] = args.topic
+        return opts
+    from ..io.csv import parse_column_map
+    from ..io.units import parse_units
+
+    if getattr(args, "units", None):
+        opts["units"] = parse_units(args.units)
+    if getattr(args, "columns", None):
+        opts["columns"] = parse_column_map(args.columns)
+    if getattr(args, "accel_kind", None):
+        opts["accel_kind"] = args.accel_kind
+    for name in ("sensor", "rate", "time_offset", "reference"):
+        v = getattr(args, name, None)
+        if v is not None:
+            opts[name] = v
     return opts
 
 

@@ -85,6 +85,10 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output:
+        from ..io.atomic import check_output_path
+
+        check_output_path(args.output)  # a bad output path fails before any work
     loaded = load_input(args.input, **read_options(args, args.input))
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)

@@ -45,20 +45,26 @@ class Loaded:
 
 
 def read(path: str | Path, **options: Any) -> Loaded:
-    """Read a trial from ``.csv`` or ``.mcap`` (options go to the format's reader)."""
+    """Read a trial from a file; the format is detected from the content (see :mod:`strapdown.io.detect`).
+
+    ``.mcap`` goes to :func:`strapdown.io.mcap.read_mcap`; delimited text (``.csv``,
+    ``.txt``, ``.tsv``, ``.sto``, …) and APDM ``.h5`` to the vendor reader the content
+    matches, else the generic CSV reader.  Options go to that reader (``units=``,
+    ``columns=``, ``sensor=``, ``rate=``, ``dedupe=``, ``sort=``, ``time_offset=``, …).
+    """
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        from .csv import read_csv
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a file")
+    from .detect import detect, reader_for
 
-        return read_csv(path, **options)
-    if suffix == ".mcap":
+    fmt = detect(path)
+    if fmt == "mcap":
         from .mcap import read_mcap
 
         return read_mcap(path, **options)
-    raise InputError(f"{path}: unknown file type '{suffix}' (expected .csv or .mcap)")
+    return reader_for(fmt)(path, **options)
 
 
 def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Path:

@@ -1,247 +1,508 @@
-"""CSV in and out, with units read from the header.
+"""CSV in and out on ``pyarrow.csv``, with units read from the header.
 
-Input columns (case-insensitive; SI by default)::
+Input columns (case-insensitive; a unit in the header converts, none means SI,
+judged for plausibility — see :mod:`strapdown.io.units`)::
 
-    time                      s
+    time                      s     (or absolute Unix-epoch stamps in s, ms, µs, ns)
     acc_x, acc_y, acc_z       m/s²   body translational acceleration
     gyr_x, gyr_y, gyr_z       rad/s  body angular velocity          } at least
     angacc_x, …_y, …_z        rad/s² body angular acceleration      } one
     mag_x, mag_y, mag_z       µT     magnetometer (optional)
+    ref_qw, ref_qx, ref_qy, ref_qz   reference orientation, scalar first, body → reference (optional)
+    ref_px, ref_py, ref_pz    m      reference position (optional)
 
 A unit in the header converts a column: ``gyr_x [deg/s]``, ``acc_x [g]``,
-``time [ms]`` or ``Gyroscope X (deg/s)``.  Vendor headers of the x-io
-(``Time (s)``, ``Gyroscope X (deg/s)``, ``Accelerometer X (g)``,
-``Magnetometer X (uT)``) and BROAD styles are recognised.  Other columns are
-kept, unconverted, in ``Loaded.meta["extra_columns"]`` (nothing is dropped).
+``time [ms]`` or ``Gyroscope X (deg/s)``.  The x-io (``Time (s)``,
+``Gyroscope X (deg/s)``, ``Accelerometer X (g)``, ``Magnetometer X (uT)``),
+Xsens/Movella (``Acc_X``, ``Gyr_X``) and BROAD (``opt_qw``… as the reference)
+styles are recognised; any other layout is read with a column map
+(``columns={"time": "Timestamp", "acc": "AccX;AccY;AccZ", …}``).  Two header
+rows (sensor over channel, as pandas writes a two-level header) hold several
+sensors; choose one with ``sensor=``.  Other numeric columns are kept,
+unconverted, in ``Loaded.meta["extra_columns"]``; text columns are ignored with
+a note in ``Loaded.meta["report"]``.
 
-Output columns are listed by :func:`output_columns`; every name carries its
-unit in brackets.
+Output: :func:`output_columns` (every name carries its unit in brackets), written
+by ``pyarrow.csv`` (shortest round-trip float64 text; the first line is the
+header, so any CSV tool reads it), and a sidecar ``OUT.csv.json`` holding what
+reproduces the reconstruction: the initial state, method, gravity, Euler
+sequence, accel kind, units, the time origin and the engine settings.  Reading
+``OUT.csv`` with its sidecar beside it restores them (``Loaded.initial``,
+``Loaded.meta["reconstruct_kwargs"]``); a sidecar that does not describe the CSV
+(other columns or row count) is ignored with a note in the load report.
 """
 
 from __future__ import annotations
 
-import io
+import json
 import re
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from .. import __version__
 from ..trial import InitialState, InputError, Trial
 from . import Loaded
+from .assemble import Channel, RawSensor, build, choose_sensor, epoch_unit
+from .atomic import atomic_output
+from .table import Table, read_table
+from .units import UNITS, unit_key
 
-__all__ = ["UNITS", "read_csv", "write_csv", "output_columns", "parse_header"]
+__all__ = ["UNITS", "read_csv", "write_csv", "output_columns", "parse_header", "parse_column_map",
+           "sensors_of", "exact_stamps_ns", "sidecar_path", "file_meta"]
 
-G0 = 9.80665
-#: unit string (lower case, normalised) → (quantity, factor to SI)
-UNITS: dict[str, tuple[str, float]] = {
-    "s": ("time", 1.0), "sec": ("time", 1.0), "ms": ("time", 1e-3), "us": ("time", 1e-6),
-    "µs": ("time", 1e-6), "ns": ("time", 1e-9),
-    "m/s^2": ("accel", 1.0), "m/s2": ("accel", 1.0), "m/s²": ("accel", 1.0), "g": ("accel", G0),
-    "mg": ("accel", G0 * 1e-3),
-    "rad/s": ("gyro", 1.0), "deg/s": ("gyro", np.pi / 180), "dps": ("gyro", np.pi / 180),
-    "°/s": ("gyro", np.pi / 180),
-    "rad/s^2": ("angacc", 1.0), "rad/s2": ("angacc", 1.0), "rad/s²": ("angacc", 1.0),
-    "deg/s^2": ("angacc", np.pi / 180), "deg/s2": ("angacc", np.pi / 180), "deg/s²": ("angacc", np.pi / 180),
-    "°/s²": ("angacc", np.pi / 180),
-    "ut": ("mag", 1.0), "µt": ("mag", 1.0), "t": ("mag", 1e6), "nt": ("mag", 1e-3), "mt": ("mag", 1e3),
-    "gauss": ("mag", 100.0), "mgauss": ("mag", 0.1),
-}
-_SI = {"time": "s", "accel": "m/s^2", "gyro": "rad/s", "angacc": "rad/s^2", "mag": "uT"}
-_CHANNEL_OF = {"acc": "accel", "gyr": "gyro", "angacc": "angacc", "mag": "mag"}
+FORMAT_VERSION = 1
 _VENDOR = {
     "accelerometer": "acc", "acc": "acc", "accel": "acc", "gyroscope": "gyr", "gyro": "gyr", "gyr": "gyr",
     "magnetometer": "mag", "mag": "mag", "angacc": "angacc", "angular acceleration": "angacc",
     "angular_acceleration": "angacc",
 }
+_CHANNEL_OF = {"acc": "accel", "gyr": "gyro", "angacc": "angular_accel", "mag": "magnetometer"}
 _HEADER_RE = re.compile(r"^\s*(?P<name>.*?)\s*(?:[\[(]\s*(?P<unit>[^\])]*?)\s*[\])])?\s*$")
+_COUNTER_NAMES = {"", "sample", "samples", "index", "counter", "frame", "n", "axis", "sensor", "packetcounter",
+                  "packet counter", "sample number", "sample_number"}
+_MAP_KEYS = {"time": ("time", 1), "t": ("time", 1), "acc": ("acc", 3), "accel": ("acc", 3), "gyr": ("gyr", 3),
+             "gyro": ("gyr", 3), "angacc": ("angacc", 3), "mag": ("mag", 3), "ref_q": ("ref_q", 4),
+             "ref_p": ("ref_p", 3), "counter": ("counter", 1)}
 
 
 def _canonical(name: str) -> str | None:
-    """Column name → canonical ``time`` / ``acc_x`` … or None if not a channel."""
+    """Column name → canonical ``time`` / ``acc_x`` / ``ref_qw`` … or None if not a channel."""
     n = name.strip().lower()
-    if n in ("time", "t", "timestamp"):
+    if n in ("time", "t", "timestamp", "time_s", "times"):
         return "time"
-    m = re.fullmatch(r"(acc|gyr|angacc|mag)_([xyz])", n)
+    m = re.fullmatch(r"(acc|gyr|angacc|mag)_?([xyz])", n)
     if m:
         return f"{m.group(1)}_{m.group(2)}"
+    m = re.fullmatch(r"(?:ref|opt)_?(q[wxyz]|p[xyz])", n)
+    if m:
+        return f"ref_{m.group(1)}"
     m = re.fullmatch(r"([a-z_ ]+?)[ _]([xyz])", n)
     if m and m.group(1).strip() in _VENDOR:
         return f"{_VENDOR[m.group(1).strip()]}_{m.group(2)}"
     return None
 
 
-def _unit_key(u: str) -> str:
-    return u.strip().lower().replace(" ", "").replace("deg/sec", "deg/s").replace("rad/sec", "rad/s")
+def _split_cell(cell: str) -> tuple[str, str | None]:
+    m = _HEADER_RE.match(cell)
+    return m.group("name"), m.group("unit")
 
 
 def parse_header(columns: list[str], units: dict[str, str] | None = None, source: str | None = None):
-    """Map header cells to channels and SI conversion factors.
-
-    Parameters
-    ----------
-    columns : list of str
-        Header cells.
-    units : dict, optional
-        Units for channels whose header has none, by quantity:
-        ``{"time": "ms", "accel": "g", "gyro": "deg/s", "angacc": ..., "mag": ...}``.
+    """Map header cells to channels (kept for callers of the former API).
 
     Returns
     -------
     mapping : dict canonical name → (column index, factor to SI, unit as read)
     extra : dict column name → column index (not a channel)
     """
-    units = dict(units or {})
-    for q, u in units.items():
-        if q not in _SI:
-            raise InputError(f"{source}: unknown quantity {q!r} in units (use {sorted(_SI)})")
-        if _unit_key(u) not in UNITS or UNITS[_unit_key(u)][0] != q:
-            raise InputError(f"{source}: unknown unit {u!r} for {q}")
+    from .units import SI, factor, parse_units
+
+    flags = parse_units(units)
     mapping: dict[str, tuple[int, float, str]] = {}
     extra: dict[str, int] = {}
     for i, cell in enumerate(columns):
-        m = _HEADER_RE.match(cell)
-        name, unit = m.group("name"), m.group("unit")
+        name, unit = _split_cell(cell)
         canon = _canonical(name)
-        if canon is None:
+        if canon is None or canon.startswith("ref_"):
             extra[cell.strip()] = i
             continue
-        if canon in mapping:
-            raise InputError(f"{source}: column {i + 1} '{cell}' repeats channel '{canon}'")
-        quantity = "time" if canon == "time" else _CHANNEL_OF[canon.split("_")[0]]
-        flag = units.get(quantity)
-        if unit is not None:
-            key = _unit_key(unit)
-            if key not in UNITS:
-                raise InputError(f"{source}: column {i + 1} '{cell}' has unknown unit '{unit}'")
-            if UNITS[key][0] != quantity:
-                raise InputError(
-                    f"{source}: column {i + 1} '{cell}': unit '{unit}' is a {UNITS[key][0]} unit, "
-                    f"not a {quantity} unit"
-                )
-            if flag is not None and UNITS[_unit_key(flag)][1] != UNITS[key][1]:
-                raise InputError(
-                    f"{source}: column {i + 1} '{cell}' says '{unit}' but units[{quantity!r}] = {flag!r}"
-                )
-        else:
-            unit = flag if flag is not None else _SI[quantity]
-        mapping[canon] = (i, UNITS[_unit_key(unit)][1], unit)
+        q = "time" if canon == "time" else {"acc": "accel", "gyr": "gyro", "angacc": "angacc", "mag": "mag"}[
+            canon.split("_")[0]]
+        unit = unit or flags.get(q) or SI[q]
+        mapping[canon] = (i, factor(unit, q, f"{source}: column {i + 1} '{cell}': "), unit)
     return mapping, extra
 
 
-def _triple(prefix: str, mapping, source) -> list[str] | None:
-    names = [f"{prefix}_{a}" for a in "xyz"]
-    present = [n for n in names if n in mapping]
+def parse_column_map(spec: str | Mapping[str, Any] | None) -> dict[str, list[str]]:
+    """``"time=Timestamp,acc=AccX;AccY;AccZ"`` (or a dict) → ``{"time": ["Timestamp"], "acc": [...]}``.
+
+    Keys: ``time``, ``counter``, ``acc``, ``gyr``, ``angacc``, ``mag`` (3 columns
+    each, x y z), ``ref_q`` (4: w x y z), ``ref_p`` (3).
+    """
+    if spec is None:
+        return {}
+    items: list[tuple[str, Any]]
+    if isinstance(spec, str):
+        items = []
+        for part in spec.split(","):
+            if not part.strip():
+                continue
+            if "=" not in part:
+                raise InputError(f"--columns: {part.strip()!r} is not KEY=COLUMN[;COLUMN;COLUMN] "
+                                 f"(e.g. --columns time=Timestamp,acc=AccX;AccY;AccZ)")
+            k, v = part.split("=", 1)
+            items.append((k.strip(), v))
+    else:
+        items = list(dict(spec).items())
+    out: dict[str, list[str]] = {}
+    for k, v in items:
+        if k.lower() not in _MAP_KEYS:
+            raise InputError(f"--columns: unknown key {k!r} (use {', '.join(sorted(set(_MAP_KEYS)))})")
+        key, size = _MAP_KEYS[k.lower()]
+        names = [s.strip() for s in (v.split(";") if isinstance(v, str) else list(v))]
+        if len(names) != size:
+            raise InputError(f"--columns: {k} needs {size} column name(s) separated by ';', got {len(names)}: {v!r}")
+        out[key] = names
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# exact absolute stamps
+# ------------------------------------------------------------------------------------------------
+_SCALE = {"s": 9, "ms": 6, "us": 3, "ns": 0}
+
+
+def exact_stamps_ns(table: Table, i: int, unit: str, raw: bytes) -> np.ndarray:
+    """Column ``i`` of absolute stamps in ``unit`` as exact int64 ns, parsed as decimals (not via float64)."""
+    import pyarrow as pa
+
+    scale = _SCALE[unit]
+    try:
+        t2 = read_table(table.path, column_types={i: pa.decimal128(38, scale)}, include=[i], raw=raw,
+                        header_rows=len(table.header))
+    except pa.ArrowInvalid:  # more decimals than ns resolution: round the text
+        return _stamps_from_text(table.text_column(i), scale, table)
+    col = t2.data.column(0)
+    out = np.empty(len(col), dtype=np.int64)
+    pos = 0
+    for ch in col.chunks:
+        words = np.frombuffer(ch.buffers()[1], dtype=np.int64).reshape(-1, 2)[ch.offset : ch.offset + len(ch)]
+        out[pos : pos + len(ch)] = words[:, 0]
+        if ch.null_count:
+            nulls = np.asarray(ch.is_null())
+            r = int(np.argmax(nulls))
+            raise InputError(f"{table.path}: line {table.line_of(pos + r)}: empty time stamp")
+        pos += len(ch)
+    return out
+
+
+def _stamps_from_text(cells: list[str], scale: int, table: Table) -> np.ndarray:
+    a = np.array([c.strip().replace(",", ".") for c in cells])
+    parts = np.char.partition(a, ".")
+    whole = parts[:, 0].astype(np.int64)
+    frac = np.char.ljust(parts[:, 2], scale + 1, "0")
+    head = np.array([f[:scale] or "0" for f in frac]).astype(np.int64)
+    round_up = np.array([f[scale:scale + 1] >= "5" for f in frac])
+    sign = np.where(np.char.startswith(a, "-"), -1, 1)
+    return whole * 10**scale + sign * (head + round_up)
+
+
+# ------------------------------------------------------------------------------------------------
+# reading
+# ------------------------------------------------------------------------------------------------
+def sidecar_path(path: str | Path) -> Path:
+    """``OUT.csv`` → ``OUT.csv.json``, where :func:`write_csv` puts the settings."""
+    path = Path(path)
+    return path.with_name(path.name + ".json")
+
+
+def _file_meta(table: Table) -> tuple[dict[str, Any] | None, str | None]:
+    """(sidecar contents, or None; a note when a sidecar was there but does not fit the CSV)."""
+    side = sidecar_path(table.path)
+    if not side.is_file():
+        return None, None
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{side}: unreadable strapdown sidecar ({str(exc).splitlines()[0]})") from None
+    if not isinstance(meta, dict) or meta.get("tool") != "strapdown":
+        return None, f"ignored {side.name}: not a strapdown sidecar"
+    names = [c.strip() for c in table.header[-1]] if table.header else []
+    if meta.get("columns") != names or meta.get("rows") != table.data.num_rows:
+        return None, f"ignored {side.name}: it describes other columns or another row count than this CSV"
+    return meta, None
+
+
+def _is_unit_row(row: list[str]) -> bool:
+    cells = [c for c in row if c.strip()]
+    return bool(cells) and all(unit_key(c) in UNITS or c.strip().upper() in ("CAL", "RAW", "NO UNITS", "-")
+                               for c in cells[1:] or cells)
+
+
+def _columns(table: Table) -> list[tuple[str, str, str | None]]:
+    """(sensor, name, unit) per column from the header rows."""
+    rows = table.header
+    unit_rows = [r for r in rows if _is_unit_row(r)]
+    name_rows = [r for r in rows if not _is_unit_row(r)]
+    n = table.ncols
+    if not name_rows:
+        raise InputError(f"{table.path}: no header line above the data (line {table.first_line})")
+    names = name_rows[-1]
+    sensors = name_rows[-2] if len(name_rows) >= 2 else [""] * n
+    out = []
+    for i in range(n):
+        name, unit = _split_cell(names[i] if i < len(names) else "")
+        for ur in unit_rows:
+            u = ur[i].strip() if i < len(ur) else ""
+            if u and u.upper() not in ("CAL", "RAW", "NO UNITS", "-"):
+                unit = unit or u
+        out.append((sensors[i].strip() if i < len(sensors) else "", name, unit))
+    return out
+
+
+def _group(cols: list[tuple[str, str, str | None]], cmap: dict[str, list[str]], where: str):
+    """sensor → {canonical: column index}; plus the columns shared by all sensors (time, counter)."""
+    groups: dict[str, dict[str, int]] = {}
+    shared: dict[str, int] = {}
+    if cmap:
+        lookup: dict[str, int] = {}
+        for i, (sensor, name, unit) in enumerate(cols):
+            for label in {name, f"{name} [{unit}]" if unit else name, f"{name} ({unit})" if unit else name}:
+                lookup.setdefault(label.strip().lower(), i)
+        g: dict[str, int] = {}
+        for key, names in cmap.items():
+            for j, nm in enumerate(names):
+                i = lookup.get(nm.strip().lower())
+                if i is None:
+                    avail = ", ".join(repr(c[1]) for c in cols[:30])
+                    raise InputError(f"{where}: --columns {key} names {nm!r}, which is not a column (columns: {avail})")
+                canon = key if key in ("time", "counter") else \
+                    f"{key}_{('wxyz' if key == 'ref_q' else 'xyz')[j]}" if key.startswith("ref") else f"{key}_{'xyz'[j]}"
+                if key == "ref_q":
+                    canon = f"ref_q{'wxyz'[j]}"
+                elif key == "ref_p":
+                    canon = f"ref_p{'xyz'[j]}"
+                (shared if key in ("time", "counter") else g)[canon] = i
+        groups[""] = g
+        return groups, shared
+    for i, (sensor, name, unit) in enumerate(cols):
+        canon = _canonical(name)
+        if canon == "time" and "time" not in shared:
+            shared["time"] = i
+            continue
+        if canon is None:
+            if i == 0 and name.strip().lower() in _COUNTER_NAMES | {sensor.lower()}:
+                shared.setdefault("counter", i)
+            continue
+        g = groups.setdefault(sensor, {})
+        if canon in g:
+            raise InputError(f"{where}: column {i + 1} '{name}' repeats channel '{canon}'"
+                             + (f" of sensor '{sensor}'" if sensor else ""))
+        g[canon] = i
+    return groups, shared
+
+
+def _triple(prefix: str, g: dict[str, int], axes: str, where: str, cols) -> list[int] | None:
+    names = [f"{prefix}_{a}" if not prefix.startswith("ref_") else f"{prefix}{a}" for a in axes]
+    present = [n for n in names if n in g]
     if not present:
         return None
-    missing = [n for n in names if n not in mapping]
+    missing = [n for n in names if n not in g]
     if missing:
-        raise InputError(f"{source}: channel '{prefix}' is incomplete: missing column(s) {missing}")
-    return names
+        raise InputError(f"{where}: channel '{prefix}' is incomplete: missing column(s) {missing}")
+    return [g[n] for n in names]
+
+
+def _ref(g: dict[str, int], prefix: str, axes: str) -> list[int] | None:
+    names = [f"{prefix}{a}" for a in axes]
+    return [g[n] for n in names] if all(n in g for n in names) else None
+
+
+def sensors_of(table: Table, *, columns: Any = None, raw: bytes | None = None, fmt: str = "csv") -> list[RawSensor]:
+    """Every sensor of a generic table, as :class:`RawSensor` (file units, declared units)."""
+    where = table.path
+    cols = _columns(table)
+    groups, shared = _group(cols, parse_column_map(columns), where)
+    groups = {s: g for s, g in groups.items() if any(k.startswith(("acc_", "gyr_", "angacc_")) for k in g)} or groups
+    meta, side_note = _file_meta(table)
+    used_all: set[int] = set(shared.values())
+    for g in groups.values():
+        used_all |= {i for k, i in g.items() if not k.startswith("ref_")}  # reference columns stay as extras too
+    text_cols = []
+    extra: dict[str, np.ndarray] = {}
+    import pyarrow as pa
+
+    for i, (sensor, name, unit) in enumerate(cols):
+        if i in used_all:
+            continue
+        label = table.header[-1][i].strip() if table.header else f"column {i + 1}"
+        if sensor and len(groups) > 1:
+            label = f"{sensor}/{label}"
+        t = table.data.column(i).type
+        if pa.types.is_string(t) or pa.types.is_large_string(t) or pa.types.is_timestamp(t) or pa.types.is_date(t):
+            text_cols.append(label)
+        else:
+            extra[label] = table.float_column(i)
+    time_raw = None
+    time_ns = None
+    tunit = None
+    tname = "time"
+    if "time" in shared:
+        i = shared["time"]
+        _, tname, tunit = cols[i]
+        tname = table.names()[i].strip() or tname
+        time_raw = table.float_column(i, tname)
+        ep = None
+        if time_raw.shape[0] and np.isfinite(time_raw[0]):
+            declared = unit_key(tunit) if tunit else None
+            norm = {"µs": "us", "μs": "us", "sec": "s"}.get(declared, declared) if declared else None
+            ep = epoch_unit(time_raw[0] * {"s": 1, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}.get(norm, 1.0)) \
+                if norm else epoch_unit(time_raw[0])
+            if ep is not None:
+                unit_here = norm or ep
+                if raw is None:
+                    raw = Path(where).read_bytes()
+                time_ns = exact_stamps_ns(table, i, unit_here, raw)
+                tunit = unit_here
+    counter = table.float_column(shared["counter"]) if "counter" in shared and time_raw is None else None
+    counter_name = cols[shared["counter"]][1] if counter is not None else ""
+    notes = list(table.notes)
+    if side_note:
+        notes.append(side_note)
+    if text_cols:
+        notes.append(f"ignored text column(s) that are not channels: {', '.join(text_cols[:10])}"
+                     + (" …" if len(text_cols) > 10 else ""))
+    out = []
+    for sensor, g in groups.items():
+        chans: dict[str, Channel] = {}
+        for prefix, attr in _CHANNEL_OF.items():
+            idx = _triple(prefix, g, "xyz", where + (f" [sensor {sensor}]" if sensor else ""), cols)
+            if idx is None:
+                continue
+            units = {cols[i][2] for i in idx}
+            for i in idx:
+                if cols[i][2] is not None:
+                    from .units import factor as _factor
+
+                    _factor(cols[i][2], {"accel": "accel", "gyro": "gyro", "angular_accel": "angacc",
+                                         "magnetometer": "mag"}[attr], f"{where}: column {i + 1} '{table.names()[i]}': ")
+            if len(units) > 1:
+                raise InputError(f"{where}: channel '{prefix}' mixes units {sorted(map(str, units))} across x, y, z")
+            chans[attr] = Channel(np.column_stack([table.float_column(i, table.names()[i]) for i in idx]),
+                                  units.pop(), [table.names()[i].strip() for i in idx])
+        rq = _ref(g, "ref_q", "wxyz")
+        rp = _ref(g, "ref_p", "xyz")
+        pos = None
+        if rp is not None:
+            pu = {cols[i][2] for i in rp} - {None}
+            f = UNITS[unit_key(pu.pop())][1] if pu else 1.0
+            pos = np.column_stack([table.float_column(i) for i in rp]) * f
+        raw_s = RawSensor(
+            name=sensor, source=where, format=fmt, first_line=table.first_line, time=time_raw, time_ns=time_ns,
+            time_unit=tunit, time_column=tname, counter=counter, counter_name=counter_name, channels=chans,
+            ref_quaternion=None if rq is None else np.column_stack([table.float_column(i) for i in rq]),
+            ref_position=pos, ref_source=", ".join(table.names()[i].strip() for i in (rq or []) + (rp or [])),
+            extra=dict(extra), notes=list(notes),
+            meta={"encoding": table.encoding, "delimiter": table.delimiter, "decimal": table.decimal},
+        )
+        if meta is not None:
+            _apply_file_meta(raw_s, meta)
+        out.append(raw_s)
+    if not out:
+        raise InputError(f"{where}: no channel columns found (header: {[c[1] for c in cols][:20]}); "
+                         f"map them with --columns (e.g. --columns time=T,acc=AX;AY;AZ,gyr=GX;GY;GZ)")
+    return out
+
+
+def _apply_file_meta(raw_s: RawSensor, meta: dict[str, Any]) -> None:
+    tr = meta.get("trial", {})
+    raw_s.accel_kind = tr.get("accel_kind")
+    if tr.get("time_origin_ns") is not None and raw_s.time is not None and raw_s.time_ns is None:
+        raw_s.meta["written_time_origin_ns"] = int(tr["time_origin_ns"])
+    ini = meta.get("initial")
+    if ini:
+        raw_s.initial = InitialState(position=ini["position"], velocity=ini["velocity"],
+                                     orientation=ini["orientation"], angular_velocity=ini.get("angular_velocity"))
+    raw_s.meta["strapdown"] = meta
 
 
 def read_csv(
     path: str | Path,
     *,
-    units: dict[str, str] | None = None,
-    accel_kind: str = "specific_force",
+    units: Any = None,
+    accel_kind: str | None = None,
     initial: InitialState | None = None,
-    delimiter: str = ",",
+    delimiter: str | None = None,
+    columns: Any = None,
+    sensor: str | None = None,
+    rate: float | None = None,
+    dedupe: bool = False,
+    sort: bool = False,
+    time_offset: float = 0.0,
+    fmt: str = "csv",
 ) -> Loaded:
     """Read a trial from CSV (see the module docstring for columns and units).
 
     Parameters
     ----------
     path : path
-    units : dict, optional
+    units : str or dict, optional
         Units for columns whose header has none, by quantity (``"time"``,
-        ``"accel"``, ``"gyro"``, ``"angacc"``, ``"mag"``).
-    accel_kind : {"specific_force", "kinematic"}
-        What the acceleration columns mean (CSV cannot say).
+        ``"accel"``, ``"gyro"``, ``"angacc"``, ``"mag"``), e.g. ``{"gyro": "deg/s"}``.
+    accel_kind : {"specific_force", "kinematic"}, optional
+        What the acceleration columns mean; default: as the file states, else
+        specific force (then judged by the gravity test).
     initial : InitialState, optional
-        Initial state to attach (CSV has none; identity and zeros otherwise).
+        Initial state to attach (default: the one a strapdown-written file holds,
+        else identity and zeros).
+    delimiter : str, optional
+        Force the delimiter (detected otherwise).
+    columns : str or dict, optional
+        Column map for other layouts: ``{"time": "Timestamp", "acc": "AccX;AccY;AccZ", "gyr": [...]}``.
+    sensor : str, optional
+        Which sensor of a file with several.
+    rate : float, optional
+        Sample rate (Hz) for a file without a time column.
+    dedupe, sort : bool
+        Repair repeated or backward stamps instead of refusing them.
+    time_offset : float
+        Seconds added to the reference stream's stamps.
+
+    Returns
+    -------
+    Loaded
+        See :func:`strapdown.io.assemble.build`; files written by :func:`write_csv`
+        also restore ``initial`` and ``meta["reconstruct_kwargs"]``.
 
     Raises
     ------
     InputError
-        Missing or incomplete channels, unknown units, non-numeric cells, NaN,
-        non-monotonic or duplicate time — naming the file, column and line.
+        One line naming file, column and line: missing or incomplete channels,
+        unknown or implausible units, text in a channel, NaN, rows of the wrong
+        length, repeated or backward time.
+
+    Examples
+    --------
+    >>> lo = read_csv("walk.csv", units="gyro=deg/s")            # doctest: +SKIP
+    >>> lo.trial.gyro.shape, lo.meta["reference"]                 # doctest: +SKIP
     """
     path = Path(path)
-    src = str(path)
-    with open(path, newline="", encoding="utf-8-sig") as fh:
-        header = fh.readline()
-        if not header.strip():
-            raise InputError(f"{src}: empty file (no header line)")
-        cols = [c.strip() for c in header.rstrip("\r\n").split(delimiter)]
-        mapping, extra = parse_header(cols, units, src)
-        if "time" not in mapping:
-            raise InputError(f"{src}: no 'time' column (header: {cols})")
-        if _triple("acc", mapping, src) is None:
-            raise InputError(f"{src}: missing channel 'acc' (columns acc_x, acc_y, acc_z)")
-        body = fh.read()
-    try:
-        data = np.loadtxt(io.StringIO(body), delimiter=delimiter, ndmin=2, dtype=float)
-    except ValueError as exc:
-        msg = str(exc)
-        m = re.search(r"at row (\d+), column (\d+)", msg)
-        if m:
-            row, col = int(m.group(1)), int(m.group(2))
-            name = cols[col - 1] if 0 < col <= len(cols) else f"#{col}"
-            raise InputError(f"{src}: line {row + 2}, column '{name}': not a number ({msg})") from None
-        raise InputError(f"{src}: cannot parse ({msg})") from None
-    if data.size == 0:
-        raise InputError(f"{src}: no data rows")
-    if data.shape[1] != len(cols):
-        raise InputError(f"{src}: header has {len(cols)} columns but rows have {data.shape[1]}")
-
-    def channel(names: list[str]) -> np.ndarray:
-        out = np.empty((data.shape[0], len(names)))
-        for j, n in enumerate(names):
-            i, factor, _ = mapping[n]
-            col = data[:, i]
-            bad = ~np.isfinite(col)
-            if bad.any():
-                r = int(np.argmax(bad))
-                raise InputError(
-                    f"{src}: column '{cols[i]}' has {'NaN' if np.isnan(col[r]) else 'inf'} at line {r + 2} "
-                    f"(sample {r})"
-                )
-            out[:, j] = col * factor if factor != 1.0 else col
-        return out
-
-    t = channel(["time"])[:, 0]
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        k = int(np.argmax(dt <= 0)) + 1
-        kind = "duplicate" if dt[k - 1] == 0 else "non-monotonic"
-        raise InputError(f"{src}: column '{cols[mapping['time'][0]]}' is {kind} at line {k + 2} (sample {k})")
-    gyr = _triple("gyr", mapping, src)
-    ang = _triple("angacc", mapping, src)
-    mag = _triple("mag", mapping, src)
-    if gyr is None and ang is None:
-        raise InputError(f"{src}: missing channel: need gyr_x..z (angular velocity) or angacc_x..z")
-    unit_map = {n: mapping[n][2] for n in mapping}
-    trial = Trial(
-        t,
-        channel(_triple("acc", mapping, src)),
-        gyro=None if gyr is None else channel(gyr),
-        angular_accel=None if ang is None else channel(ang),
-        magnetometer=None if mag is None else channel(mag),
-        accel_kind=accel_kind,
-        name=path.name,
-        meta={"source": src, "units": unit_map},
-    )
-    meta: dict[str, Any] = {
-        "source": src,
-        "format": "csv",
-        "units": unit_map,
-        "extra_columns": {name: data[:, i].copy() for name, i in extra.items()},
-        "accel_kind": accel_kind,
-    }
-    return Loaded(trial=trial, initial=initial or InitialState(), meta=meta)
+    raw = path.read_bytes()
+    table = read_table(path, delimiter=delimiter, raw=raw)
+    sensors = sensors_of(table, columns=columns, raw=raw, fmt=fmt)
+    chosen = choose_sensor(sensors, sensor, str(path))
+    loaded = build(chosen, units=units, accel_kind=accel_kind, rate=rate, dedupe=dedupe, sort=sort,
+                   time_offset=time_offset, initial=initial, all_sensors=[s.name for s in sensors])
+    meta = chosen.meta.get("strapdown")
+    if meta is not None:
+        _restore(loaded, meta)
+    return loaded
 
 
+def _restore(loaded: Loaded, meta: dict[str, Any]) -> None:
+    rec = meta.get("reconstruction") or {}
+    tr = meta.get("trial") or {}
+    origin = tr.get("time_origin_ns")
+    if origin is not None and "time_origin_ns" not in loaded.trial.meta:
+        loaded.trial.meta["time_origin_ns"] = int(origin)
+        loaded.meta["time_origin_ns"] = int(origin)
+        loaded.meta["file"]["time_origin_ns"] = int(origin)
+    if rec:
+        loaded.meta.update({"method": rec.get("method"), "gravity_m_s2": rec.get("gravity_m_s2"),
+                            "euler_seq": rec.get("euler_seq"), "reconstruction": rec})
+        loaded.meta["reconstruct_kwargs"] = {
+            "method": rec.get("method", "magnus4"), "gravity": rec.get("gravity_m_s2"),
+            "alpha_window": rec.get("alpha_window_s"), "euler_seq": rec.get("euler_seq", "ZYX")}
+    loaded.meta["tool_version"] = meta.get("tool_version")
+    if tr.get("name"):
+        loaded.meta["trial_name"] = tr["name"]
+
+
+# ------------------------------------------------------------------------------------------------
+# writing
+# ------------------------------------------------------------------------------------------------
 def output_columns(trial: Trial, rec: Any = None, euler_seq: str = "ZYX") -> list[tuple[str, np.ndarray]]:
     """(header, values (N,)) of every CSV output column, raw inputs first.
 
@@ -286,30 +547,81 @@ def output_columns(trial: Trial, rec: Any = None, euler_seq: str = "ZYX") -> lis
     return cols
 
 
-def write_csv(
-    path: str | Path, trial: Trial, rec: Any = None, *, euler_seq: str = "ZYX", progress: Any = None, **_: Any
-) -> Path:
-    """Write raw and derived columns to CSV (17 significant digits: float64 round-trips).
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    return v
 
-    Written to ``<path>.tmp`` and renamed at the end, so an error never leaves a
-    half-written file.
+
+def file_meta(trial: Trial, rec: Any = None, initial: InitialState | None = None, euler_seq: str = "ZYX") -> dict:
+    """The sidecar's content: what reproduces ``rec`` from the file's raw columns."""
+    init = rec.initial if rec is not None else initial
+    meta: dict[str, Any] = {
+        "tool": "strapdown", "format_version": FORMAT_VERSION, "tool_version": __version__,
+        "trial": {"name": trial.name, "accel_kind": trial.accel_kind,
+                  "time_origin_ns": trial.meta.get("time_origin_ns"),
+                  "units": {"time": "s", "accel": "m/s^2", "gyro": "rad/s", "angacc": "rad/s^2", "mag": "uT"}},
+    }
+    if init is not None:
+        meta["initial"] = {"position": init.position, "velocity": init.velocity, "orientation": init.orientation,
+                           "angular_velocity": init.angular_velocity}
+    if rec is not None:
+        meta["reconstruction"] = {**rec.settings, "method": rec.method, "gravity_m_s2": rec.gravity,
+                                  "euler_seq": euler_seq}
+    return _jsonable(meta)
+
+
+def write_csv(
+    path: str | Path, trial: Trial, rec: Any = None, *, euler_seq: str = "ZYX", progress: Any = None,
+    initial: InitialState | None = None, **_: Any
+) -> Path:
+    """Write raw and derived columns to CSV through ``pyarrow.csv`` (float64 round-trips exactly).
+
+    Beside it, ``<path>.json`` (:func:`sidecar_path`) holds the initial state and
+    settings (see :func:`file_meta`).  Both go through
+    :func:`strapdown.io.atomic.atomic_output`, so an error never leaves a
+    half-written file, and a missing folder is reported before any work.
+
+    Examples
+    --------
+    >>> import strapdown as sd, tempfile, pathlib
+    >>> sc = sd.scenarios.get("coning")
+    >>> rec = sd.reconstruct(sc.trial, sc.initial)
+    >>> p = write_csv(pathlib.Path(tempfile.mkdtemp()) / "c.csv", sc.trial, rec)
+    >>> back = read_csv(p)
+    >>> bool((back.trial.gyro == sc.trial.gyro).all()), back.meta["reconstruct_kwargs"]["method"]
+    (True, 'magnus4')
     """
-    path = Path(path)
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    from .atomic import check_output_path
+
+    path = check_output_path(path)
     cols = output_columns(trial, rec, euler_seq)
-    header = ",".join(name for name, _ in cols)
-    data = np.column_stack([v for _, v in cols])
-    tmp = path.with_name(path.name + ".tmp")
-    chunk = 50_000
-    try:
-        with open(tmp, "w", newline="") as fh:
-            fh.write(header + "\n")
-            starts = range(0, data.shape[0], chunk)
-            if progress is not None:
-                starts = progress(starts, total=len(starts), desc=f"write {path.name}", unit="chunk")
+    n = trial.n
+    chunk = 262_144
+    names = [name for name, _ in cols]
+    meta = file_meta(trial, rec, initial, euler_seq)
+    meta.update(columns=names, rows=n)
+    opts = pcsv.WriteOptions(include_header=False, quoting_style="needed", batch_size=chunk)
+    starts = range(0, n, chunk)
+    if progress is not None:
+        starts = progress(starts, total=len(starts), desc=f"write {path.name}", unit="chunk")
+    with atomic_output(path, "wb") as (_, fh):
+        fh.write((",".join(names) + "\n").encode("utf-8"))
+        schema = pa.schema([(nm, pa.float64()) for nm in names])
+        with pcsv.CSVWriter(fh, schema, write_options=opts) as w:
             for s in starts:
-                np.savetxt(fh, data[s : s + chunk], delimiter=",", fmt="%.17g")
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+                e = min(n, s + chunk)
+                w.write_batch(pa.record_batch([pa.array(np.ascontiguousarray(v[s:e])) for _, v in cols], schema=schema))
+    with atomic_output(sidecar_path(path), "w") as (_, fh):
+        json.dump(meta, fh, indent=1)
+        fh.write("\n")
     return path

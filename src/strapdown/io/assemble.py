@@ -1,0 +1,323 @@
+"""From columns as a file holds them to a validated :class:`~strapdown.io.Loaded`.
+
+Every text and vendor reader fills one :class:`RawSensor` per sensor — values in
+the file's units, the unit each column declares (or None), the time source — and
+:func:`build` does the rest once: units and unit safety, dropping sample-less
+rows, repairing stamps (``dedupe``, ``sort``), exact absolute stamps (int64-ns
+origin + float offset), the reference stream and the load report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..trial import InitialState, InputError, Trial
+from . import Loaded
+from .reference import Reference
+from .timing import timing
+from .units import SI, check_plausible, factor, gravity_present, parse_units
+
+__all__ = ["Channel", "RawSensor", "build", "epoch_unit", "choose_sensor", "QUANTITY_OF"]
+
+#: trial attribute → unit quantity
+QUANTITY_OF = {"accel": "accel", "gyro": "gyro", "angular_accel": "angacc", "magnetometer": "mag"}
+_NS = {"s": 1_000_000_000, "ms": 1_000_000, "us": 1_000, "ns": 1}
+
+
+def epoch_unit(t0: float) -> str | None:
+    """Unit of an absolute (Unix-epoch, after 1973) stamp from its size, or None for relative time.
+
+    >>> epoch_unit(1.7e9), epoch_unit(1.7e12), epoch_unit(1.7e18), epoch_unit(12.5)
+    ('s', 'ms', 'ns', None)
+    """
+    a = abs(float(t0))
+    for unit, lo in (("ns", 1e17), ("us", 1e14), ("ms", 1e11), ("s", 1e8)):
+        if a >= lo:
+            return unit
+    return None
+
+
+@dataclass
+class Channel:
+    """One 3-axis channel as read: values in the file's unit, the unit it declares (None: not declared)."""
+
+    values: np.ndarray
+    unit: str | None
+    columns: list[str]
+
+
+@dataclass
+class RawSensor:
+    """What a reader found for one sensor (see :func:`build`)."""
+
+    name: str
+    source: str
+    format: str
+    first_line: int = 2
+    time: np.ndarray | None = None  # in the file's unit (float)
+    time_ns: np.ndarray | None = None  # exact absolute stamps, int64 ns
+    time_unit: str | None = None  # declared unit of ``time``; None: not declared
+    time_column: str = "time"
+    counter: np.ndarray | None = None  # sample counter (unwrapped), when there is no time
+    counter_name: str = ""
+    rate_hz: float | None = None  # stated by the file
+    channels: dict[str, Channel] = field(default_factory=dict)  # accel, gyro, angular_accel, magnetometer
+    ref_quaternion: np.ndarray | None = None
+    ref_position: np.ndarray | None = None
+    ref_kind: str = "reference"
+    ref_source: str = ""
+    ref_frame: str = ""
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    drop_empty_rows: bool = False  # vendor files: rows with NaN in the used channels carry no sample
+    accel_kind: str | None = None  # stated by the file
+    meta: dict[str, Any] = field(default_factory=dict)
+    initial: InitialState | None = None
+
+    @property
+    def n(self) -> int:
+        for a in (self.time_ns, self.time, self.counter):
+            if a is not None:
+                return int(a.shape[0])
+        return int(next(iter(self.channels.values())).values.shape[0])
+
+
+def choose_sensor(sensors: list[RawSensor], sensor: str | None, where: str) -> RawSensor:
+    """The sensor named ``sensor`` (or the only one); a file with several needs a name."""
+    names = [s.name for s in sensors]
+    if sensor is None:
+        if len(sensors) == 1:
+            return sensors[0]
+        raise InputError(f"{where}: {len(sensors)} sensors in the file ({', '.join(names)}): "
+                         f"choose one with --sensor NAME (API sensor=)")
+    for s in sensors:
+        if s.name == sensor:
+            return s
+    low = [s for s in sensors if s.name.lower() == str(sensor).lower()]
+    if len(low) == 1:
+        return low[0]
+    raise InputError(f"{where}: no sensor {sensor!r} in the file (sensors: {', '.join(names) or 'none'})")
+
+
+def _first_bad(mask: np.ndarray) -> int:
+    return int(np.argmax(mask))
+
+
+def build(
+    raw: RawSensor,
+    *,
+    units: Any = None,
+    accel_kind: str | None = None,
+    rate: float | None = None,
+    dedupe: bool = False,
+    sort: bool = False,
+    time_offset: float = 0.0,
+    initial: InitialState | None = None,
+    all_sensors: list[str] | None = None,
+) -> Loaded:
+    """Validate and convert one sensor's columns into a :class:`Loaded`.
+
+    Parameters
+    ----------
+    raw : RawSensor
+    units : str or dict, optional
+        Units of channels whose file declares none (``"accel=g,gyro=deg/s"``); a
+        declared unit that disagrees is an error.
+    accel_kind : {"specific_force", "kinematic"}, optional
+        What the acceleration means; None: as the file states, else specific force.
+    rate : float, optional
+        Sample rate (Hz) for files without time stamps (sample counter or none).
+    dedupe, sort : bool
+        Drop samples whose stamp repeats (keeping the first), or sort by stamp,
+        instead of refusing; what was done is in ``meta["file"]["repairs"]``.
+    time_offset : float
+        Seconds added to the reference stream's stamps.
+
+    Returns
+    -------
+    Loaded
+        ``trial`` in SI with relative time ``t = (stamp_ns − origin_ns) / 1e9`` for
+        absolute stamps (``trial.meta["time_origin_ns"]``), ``meta["reference"]``
+        (a :class:`~strapdown.io.reference.Reference` or None), ``meta["report"]``
+        (what the reader did, one line each).
+    """
+    where = raw.source + (f" [sensor {raw.name}]" if raw.name and all_sensors and len(all_sensors) > 1 else "")
+    w = f"{where}: "
+    flags = parse_units(units)
+    report: list[str] = list(raw.notes)
+    repairs: list[str] = []
+    stated_kind = accel_kind if accel_kind is not None else raw.accel_kind
+    if stated_kind is not None and stated_kind not in ("specific_force", "kinematic"):
+        raise InputError(f"{w}accel_kind must be 'specific_force' or 'kinematic', got {stated_kind!r}")
+    n = raw.n
+    rows = np.arange(n)  # row index in the file's table, for line numbers
+
+    # -- units: declared, else the flag, else SI (judged below) ------------------------------
+    resolved: dict[str, tuple[str, bool]] = {}
+    for ch, c in raw.channels.items():
+        q = QUANTITY_OF[ch]
+        flag = flags.get(q)
+        if c.unit is not None:
+            factor(c.unit, q, f"{w}columns {', '.join(c.columns)}: ")
+            if flag is not None and factor(flag, q) != factor(c.unit, q, w):
+                raise InputError(f"{w}columns {', '.join(c.columns)} declare '{c.unit}' but units[{q!r}] = {flag!r}")
+            resolved[ch] = (c.unit, True)
+        else:
+            resolved[ch] = (flag, True) if flag is not None else (SI[q], False)
+
+    # -- rows without a sample (vendor exports) or NaN cells --------------------------------
+    used = [c.values for c in raw.channels.values()]
+    tcol = raw.time if raw.time_ns is None else None
+    if raw.drop_empty_rows:
+        empty = np.zeros(n, dtype=bool)
+        for v in used:
+            empty |= ~np.all(np.isfinite(v), axis=1)
+        if tcol is not None:
+            empty |= ~np.isfinite(tcol)
+        if raw.counter is not None:
+            empty |= ~np.isfinite(raw.counter)
+        if empty.any():
+            report.append(f"dropped {int(empty.sum())} row(s) without a sample (NaN in the used channels), "
+                          f"first at line {raw.first_line + _first_bad(empty)}")
+            rows = rows[~empty]
+    keep = rows if rows.shape[0] != n else None
+
+    def pick(a):
+        return a if keep is None or a is None else a[keep]
+
+    for ch, c in raw.channels.items():
+        v = pick(c.values)
+        bad = ~np.isfinite(v)
+        if bad.any():
+            r, j = np.argwhere(bad)[0]
+            what = "NaN" if np.isnan(v[r, j]) else "inf"
+            raise InputError(f"{w}column '{c.columns[j]}' has {what} at line {raw.first_line + rows[r]} (sample {r})")
+
+    # -- time ---------------------------------------------------------------------------------
+    origin_ns: int | None = None
+    tunit = raw.time_unit or flags.get("time")
+    declared_time = tunit is not None
+    if raw.time_ns is not None:
+        key = pick(raw.time_ns)
+        source = raw.time_column
+    elif raw.time is not None:
+        key = pick(raw.time)
+        bad = ~np.isfinite(key)
+        if bad.any():
+            r = _first_bad(bad)
+            raise InputError(f"{w}column '{raw.time_column}' has NaN at line {raw.first_line + rows[r]} (sample {r})")
+        source = raw.time_column
+        if tunit is None:
+            tunit = "s"
+    elif raw.counter is not None or rate is not None or raw.rate_hz is not None:
+        hz = rate if rate is not None else raw.rate_hz
+        if hz is None:
+            raise InputError(f"{w}no time column, only the sample counter '{raw.counter_name}', and the file states no "
+                             f"rate: give the rate with --rate HZ (API rate=)")
+        if not hz > 0:
+            raise InputError(f"{w}rate must be > 0 Hz, got {hz!r}")
+        cnt = pick(raw.counter) if raw.counter is not None else rows.astype(np.float64)
+        key = (cnt - cnt[0]) / float(hz)
+        tunit, declared_time = "s", True
+        source = f"{raw.counter_name or 'row number'} / {hz:g} Hz"
+        report.append(f"time from {source}")
+    else:
+        raise InputError(f"{w}no time column: give the rate with --rate HZ (API rate=) or map one with "
+                         f"--columns time=NAME")
+    order = np.arange(key.shape[0])
+    if sort:
+        order = np.argsort(key, kind="stable")
+        moved = int(np.count_nonzero(order != np.arange(order.shape[0])))
+        if moved:
+            repairs.append(f"sorted by '{source}': {moved} samples changed place")
+    s = key[order]
+    if dedupe:
+        dup = np.concatenate([[False], s[1:] == s[:-1]])
+        if dup.any():
+            repairs.append(f"dropped {int(dup.sum())} samples with a repeated stamp (kept the first of each), "
+                           f"first at line {raw.first_line + rows[order[_first_bad(dup)]]}")
+            order = order[~dup]
+            s = key[order]
+    step = np.diff(s)
+    if np.any(step <= 0):
+        k = _first_bad(step <= 0) + 1
+        what, fix = ("is duplicate", "--dedupe (API dedupe=True)") if step[k - 1] == 0 else \
+            ("is non-monotonic", "--sort (API sort=True)")
+        raise InputError(f"{w}column '{source}' {what} at line {raw.first_line + rows[order[k]]} (sample {k}): "
+                         f"{s[k].item()!r} after {s[k - 1].item()!r}; pass {fix} to repair")
+    if s.shape[0] < 2:
+        raise InputError(f"{w}{s.shape[0]} sample(s); a trial needs at least 2")
+    if raw.time_ns is not None:
+        origin_ns = int(s[0])
+        t = (s - s[0]).astype(np.float64) / 1e9
+    else:
+        f = factor(tunit, "time", w)
+        t = s * f if f != 1.0 else s.astype(np.float64, copy=True)
+        unit_ep = epoch_unit(t[0]) if declared_time else None
+        if unit_ep is not None:  # absolute float seconds without an exact parse: keep an origin anyway
+            origin_ns = int(round(float(t[0]) * 1e9))
+            t = t - t[0]
+    final = rows[order]  # file row of each kept sample
+    sel = None if final.shape[0] == n and np.all(final == np.arange(n)) else final
+
+    def take(a):
+        return a if sel is None or a is None else a[sel]
+
+    # -- channels to SI, and unit safety --------------------------------------------------------
+    si: dict[str, np.ndarray] = {}
+    judged = {}
+    for ch, c in raw.channels.items():
+        unit, declared = resolved[ch]
+        f = factor(unit, QUANTITY_OF[ch], w)
+        v = take(c.values)
+        si[ch] = v * f if f != 1.0 else np.array(v, dtype=np.float64)
+        judged[QUANTITY_OF[ch]] = (si[ch], ", ".join(c.columns), declared)
+    check_plausible(w, judged, stated_kind)
+    if "accel" in si and resolved["accel"][1] and stated_kind is None:
+        gravity_present(w, si["accel"], ", ".join(raw.channels["accel"].columns), stated_kind)
+    if "accel" not in si:
+        raise InputError(f"{w}missing channel 'accel' (acc_x, acc_y, acc_z or a vendor's accelerometer columns)")
+    if "gyro" not in si and "angular_accel" not in si:
+        raise InputError(f"{w}missing channel: need gyr_x..z (angular velocity) or angacc_x..z")
+    unit_map = {ch: resolved[ch][0] for ch in raw.channels}
+    unit_map["time"] = tunit
+    trial_meta: dict[str, Any] = {"source": raw.source, "units": unit_map}
+    if origin_ns is not None:
+        trial_meta["time_origin_ns"] = origin_ns
+    name = raw.meta.get("trial_name") or (raw.source.rsplit("/", 1)[-1] + (f":{raw.name}" if raw.name else ""))
+    trial = Trial(t, si["accel"], gyro=si.get("gyro"), angular_accel=si.get("angular_accel"),
+                  magnetometer=si.get("magnetometer"), accel_kind=stated_kind or "specific_force",
+                  name=name, meta=trial_meta)
+
+    # -- reference stream ---------------------------------------------------------------------
+    ref = None
+    if raw.ref_quaternion is not None or raw.ref_position is not None:
+        ref = Reference(t.copy(), take(raw.ref_quaternion), take(raw.ref_position), raw.ref_kind, raw.ref_source,
+                        raw.ref_frame, 0.0)
+        if time_offset:
+            ref = ref.shifted(float(time_offset))
+        report.append(f"reference ({raw.ref_kind}) from {raw.ref_source}"
+                      + (f", shifted by {time_offset:g} s" if time_offset else ""))
+    elif time_offset:
+        report.append(f"--time-offset {time_offset:g} s ignored: the file has no reference stream")
+    report.extend(repairs)
+    tm = timing(s if raw.time_ns is not None else t, 1e9 if raw.time_ns is not None else 1.0)
+    meta: dict[str, Any] = {
+        "source": raw.source,
+        "format": raw.format,
+        "sensor": raw.name or None,
+        "sensors": all_sensors or [raw.name],
+        "units": unit_map,
+        "extra_columns": {k: take(v) for k, v in raw.extra.items()},
+        "accel_kind": trial.accel_kind,
+        "reference": ref,
+        "report": report,
+        "file": {"path": raw.source, "format": raw.format, "time_origin_ns": origin_ns, "timing": tm,
+                 "repairs": repairs, "time_source": source, **{k: v for k, v in raw.meta.items() if k != "trial_name"}},
+    }
+    if origin_ns is not None:
+        meta["time_origin_ns"] = origin_ns
+    return Loaded(trial=trial, initial=initial or raw.initial or InitialState(), meta=meta)

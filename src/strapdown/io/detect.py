@@ -1,0 +1,120 @@
+"""Which reader a file needs, from its content (magic bytes, preamble, header) — not only its extension.
+
+=============  =====================================================================
+format         recognised by
+=============  =====================================================================
+``mcap``       the MCAP magic ``\\x89MCAP``
+``apdm-h5``    the HDF5 magic and a ``/Sensors`` group
+``opensim``    a ``.sto``/``.mot`` header ending in ``endheader``
+``xsens``      ``//`` preamble lines (MT Manager) or ``PacketCounter`` with a ``Acc_``/``Gyr_`` header
+``movella``    ``SampleTimeFine`` with ``Quat_W``/``Gyr_X`` and no ``//`` preamble (Movella DOT)
+``shimmer``    header cells ending in ``_CAL`` with ``Timestamp`` (Consensys)
+``apdm``       header cells ``SENSOR/Accelerometer/X`` (APDM CSV)
+``x-io``       x-io headers: ``Gyroscope X (deg/s)``
+``csv``        anything else that is delimited text
+=============  =====================================================================
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any, Callable
+
+from ..trial import InputError
+from . import Loaded
+from .table import decode_head
+
+__all__ = ["detect", "reader_for", "raw_sensors", "FORMATS"]
+
+FORMATS = ("mcap", "apdm-h5", "opensim", "xsens", "movella", "shimmer", "apdm", "x-io", "csv")
+_MODULE = {"apdm-h5": "apdm", "opensim": "opensim", "xsens": "xsens", "movella": "movella", "shimmer": "shimmer",
+           "apdm": "apdm", "x-io": "xio"}
+
+
+def detect(path: str | Path) -> str:
+    """The format name (one of :data:`FORMATS`) of ``path``, from its first 64 KiB."""
+    path = Path(path)
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    if head.startswith(b"\x89MCAP"):
+        return "mcap"
+    if head.startswith(b"\x89HDF\r\n\x1a\n"):
+        return "apdm-h5"
+    if not head.strip():
+        raise InputError(f"{path}: empty file")
+    _, text, _ = decode_head(head, str(path))
+    if "\x00" in text:
+        raise InputError(f"{path}: unknown file type (binary, not MCAP, HDF5 or delimited text)")
+    low = text.lower()
+    lines = [ln.strip() for ln in text.splitlines()[:400]]
+    if any(ln.lower() == "endheader" for ln in lines[:60]):
+        return "opensim"
+    if any(ln.startswith("//") for ln in lines[:60]) and ("acc_" in low or "gyr_" in low or "quat_" in low):
+        return "xsens"
+    if "sampletimefine" in low and ("quat_w" in low or "gyr_x" in low or "acc_x" in low):
+        return "movella"
+    if "packetcounter" in low and ("acc_x" in low or "gyr_x" in low):
+        return "xsens"
+    if "_cal" in low and "timestamp" in low and ("accel" in low or "gyro" in low):
+        return "shimmer"
+    if "/accelerometer/" in low or "/gyroscope/" in low:
+        return "apdm"
+    if "gyroscope x (" in low and "accelerometer x (" in low:
+        return "x-io"
+    return "csv"
+
+
+def _module(fmt: str):
+    return importlib.import_module(f"strapdown.io.vendors.{_MODULE[fmt]}")
+
+
+_BUILD_OPTS = ("units", "accel_kind", "rate", "dedupe", "sort", "time_offset", "initial")
+
+
+def raw_sensors(path: str | Path, fmt: str | None = None, **opts: Any):
+    """(format, every sensor of the file as RawSensor) — what ``strapdown info`` lists."""
+    path = Path(path)
+    fmt = fmt or detect(path)
+    if fmt in ("csv", "x-io"):
+        from .csv import sensors_of
+        from .table import read_table
+
+        raw = path.read_bytes()
+        table = read_table(path, delimiter=opts.get("delimiter"), raw=raw)
+        return fmt, sensors_of(table, columns=opts.get("columns"), raw=raw, fmt=fmt)
+    if fmt == "mcap":
+        raise InputError(f"{path}: MCAP files are listed by topic, not sensor")
+    return fmt, _module(fmt).raw_sensors(path, **{k: v for k, v in opts.items() if k in ("columns", "delimiter")})
+
+
+def reader_for(fmt: str) -> Callable[..., Loaded]:
+    """``read(path, **options) -> Loaded`` for a detected format."""
+
+    def read(path: str | Path, *, sensor: str | None = None, reference: str | Path | None = None,
+             reference_sensor: str | None = None, **opts: Any) -> Loaded:
+        from .assemble import build, choose_sensor
+
+        path = Path(path)
+        if fmt in ("csv", "x-io"):
+            from .csv import read_csv
+
+            loaded = read_csv(path, sensor=sensor, fmt=fmt, **opts)
+        else:
+            if fmt == "opensim":
+                raise InputError(f"{path}: an OpenSim orientation table (.sto) holds no IMU channels; attach it "
+                                 f"to an IMU file as a reference (--reference {path.name}, API reference=)")
+            unknown = set(opts) - set(_BUILD_OPTS) - {"columns", "delimiter"}
+            if unknown:
+                raise InputError(f"{path}: option(s) {sorted(unknown)} do not apply to {fmt} files")
+            _, sensors = raw_sensors(path, fmt, **opts)
+            chosen = choose_sensor(sensors, sensor, str(path))
+            loaded = build(chosen, all_sensors=[s.name for s in sensors],
+                           **{k: v for k, v in opts.items() if k in _BUILD_OPTS})
+        if reference is not None:
+            from .vendors.opensim import attach_reference
+
+            attach_reference(loaded, reference, reference_sensor, float(opts.get("time_offset") or 0.0))
+        return loaded
+
+    return read

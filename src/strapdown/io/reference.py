@@ -1,0 +1,112 @@
+"""A reference pose stream loaded beside a trial (optical truth, or a vendor's own filter output).
+
+Readers put it in ``Loaded.meta["reference"]`` as a :class:`Reference`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Reference", "body_rates", "estimate_offset"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Reference orientation and/or position of the body, on the trial's clock.
+
+    Attributes
+    ----------
+    time : ndarray, shape (M,)
+        Instants (s) on the trial's time axis, already shifted by ``time_offset_s``.
+    quaternion : ndarray, shape (M, 4) or None
+        Orientation, scalar first ``[w, x, y, z]``, rotating body → reference frame
+        (``v_ref = q ⊗ v_b ⊗ q⁻¹``).  NaN rows where the reference has no sample
+        (optical occlusion).
+    position : ndarray, shape (M, 3) or None
+        Position of the body in the reference frame (m); NaN where missing.
+    kind : {"reference", "filter"}
+        ``"reference"``: an independent measurement (optical motion capture, a
+        ``ref_*`` column).  ``"filter"``: the sensor vendor's own orientation
+        estimate (Xsens, Movella, APDM, x-io output) — a filter output, not truth.
+    source : str
+        Where it came from (columns or file).
+    frame : str
+        The reference frame, when the file says (``"ENU"``, ``"NED"``), else ``""``.
+    time_offset_s : float
+        The shift applied to the file's stamps (``--time-offset``), s.
+    """
+
+    time: np.ndarray
+    quaternion: np.ndarray | None = None
+    position: np.ndarray | None = None
+    kind: str = "reference"
+    source: str = ""
+    frame: str = ""
+    time_offset_s: float = 0.0
+
+    def shifted(self, offset_s: float) -> "Reference":
+        """The same stream with ``offset_s`` seconds added to its stamps."""
+        return Reference(self.time + offset_s, self.quaternion, self.position, self.kind, self.source, self.frame,
+                         self.time_offset_s + offset_s)
+
+
+def body_rates(t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Body angular velocity (rad/s) implied by sampled quaternions: ``ω_b = 2 Im(q* ⊗ q̇)``, (M, 3).
+
+    ``q̇`` by central differences (one-sided at the ends); NaN where ``q`` is NaN.
+    """
+    from .. import quaternion as quat
+
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    # Sign continuity: q and −q are one orientation, a flip would be a huge rate.
+    s = np.sign(np.einsum("ij,ij->i", q[1:], q[:-1]))
+    s[s == 0] = 1
+    q = q.copy()
+    q[1:] *= np.cumprod(s)[:, None]
+    dq = np.gradient(q, t, axis=0)
+    return 2.0 * quat.multiply(quat.conjugate(q), dq)[:, 1:]
+
+
+def estimate_offset(t_imu: np.ndarray, gyro: np.ndarray, ref: Reference, max_lag_s: float = 1.0) -> float:
+    """Time offset (s) to add to the reference stamps so its angular rates line up with the gyro's.
+
+    Cross-correlates ``|ω|`` of the gyro and of the reference orientation on the
+    IMU's time grid (reference linearly interpolated, gaps skipped), over lags
+    within ``±max_lag_s``, and refines the best lag by a parabola through the
+    three correlation values around it (sub-sample).
+
+    Returns
+    -------
+    float
+        Offset ``δ`` such that ``ref.time + δ`` matches ``t_imu``.
+    """
+    if ref.quaternion is None:
+        raise ValueError("reference has no orientation")
+    ok = np.all(np.isfinite(ref.quaternion), axis=1)
+    w_ref = np.full(ref.time.shape[0], np.nan)
+    w_ref[ok] = np.linalg.norm(body_rates(ref.time[ok], ref.quaternion[ok]), axis=1)
+    w_imu = np.linalg.norm(gyro, axis=1)
+    dt = float(np.median(np.diff(t_imu)))
+    lags = np.arange(-int(max_lag_s / dt), int(max_lag_s / dt) + 1)
+    r = np.interp(t_imu, ref.time[ok], w_ref[ok], left=np.nan, right=np.nan)
+    a = w_imu - np.nanmean(w_imu)
+    b = r - np.nanmean(r)
+    score = np.empty(lags.shape[0])
+    n = a.shape[0]
+    for j, k in enumerate(lags):  # a few hundred lags, each whole-array
+        if k >= 0:
+            x, y = a[k:], b[: n - k]
+        else:
+            x, y = a[: n + k], b[-k:]
+        m = np.isfinite(x) & np.isfinite(y)
+        score[j] = np.dot(x[m], y[m]) / max(1, int(m.sum())) if m.any() else -np.inf
+    j = int(np.argmax(score))
+    frac = 0.0
+    if 0 < j < len(lags) - 1:
+        y0, y1, y2 = score[j - 1], score[j], score[j + 1]
+        den = y0 - 2 * y1 + y2
+        frac = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+    # a[i + k] pairs with b[i]: the IMU is k samples later, so the reference must move forward.
+    return float((lags[j] + frac) * dt)

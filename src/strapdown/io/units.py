@@ -1,0 +1,177 @@
+"""Units of file columns: the table of known units, the ``--units`` flag, and unit safety.
+
+Unit safety: a channel whose unit nobody declared (no unit in the header, no
+``units=`` / ``--units``, no unit fixed by the vendor's format) is checked for
+plausibility before anything is computed, and refused with one line naming the
+channel, the likely unit and the flag when it does not look like SI:
+
+* specific force (``accel_kind`` not ``"kinematic"``): the median magnitude over
+  the first samples must read ≈ 9.81 (m/s²); ≈ 1 means g, ≈ 1000 means mg;
+* angular rate: a peak above :data:`GYRO_PEAK_RAD_S` rad/s is implausible for a
+  body-mounted gyro while the same numbers in deg/s are plausible.
+
+Declared units always win over these tests.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..trial import InputError
+
+__all__ = ["UNITS", "SI", "G0", "unit_key", "parse_units", "factor", "check_plausible",
+           "GYRO_PEAK_RAD_S"]
+
+G0 = 9.80665
+_DEG = np.pi / 180
+#: unit string (normalised by :func:`unit_key`) → (quantity, factor to SI)
+UNITS: dict[str, tuple[str, float]] = {
+    "s": ("time", 1.0), "sec": ("time", 1.0), "ms": ("time", 1e-3), "us": ("time", 1e-6),
+    "µs": ("time", 1e-6), "μs": ("time", 1e-6), "ns": ("time", 1e-9),
+    "m/s^2": ("accel", 1.0), "m/s2": ("accel", 1.0), "m/s²": ("accel", 1.0), "m/(s^2)": ("accel", 1.0),
+    "m/(s2)": ("accel", 1.0), "mps2": ("accel", 1.0),
+    "g": ("accel", G0), "mg": ("accel", G0 * 1e-3),
+    "rad/s": ("gyro", 1.0), "deg/s": ("gyro", _DEG), "dps": ("gyro", _DEG), "°/s": ("gyro", _DEG),
+    "rad/s^2": ("angacc", 1.0), "rad/s2": ("angacc", 1.0), "rad/s²": ("angacc", 1.0),
+    "deg/s^2": ("angacc", _DEG), "deg/s2": ("angacc", _DEG), "deg/s²": ("angacc", _DEG), "°/s²": ("angacc", _DEG),
+    "ut": ("mag", 1.0), "µt": ("mag", 1.0), "μt": ("mag", 1.0), "t": ("mag", 1e6), "nt": ("mag", 1e-3),
+    "mt": ("mag", 1e3), "gauss": ("mag", 100.0), "ga": ("mag", 100.0), "mgauss": ("mag", 0.1),
+    "m": ("position", 1.0), "mm": ("position", 1e-3), "cm": ("position", 1e-2),
+}
+#: SI unit of each quantity (what strapdown computes in)
+SI = {"time": "s", "accel": "m/s^2", "gyro": "rad/s", "angacc": "rad/s^2", "mag": "uT", "position": "m"}
+_ALIASES = {"acc": "accel", "acceleration": "accel", "gyr": "gyro", "omega": "gyro", "angular_accel": "angacc",
+            "alpha": "angacc", "magnetometer": "mag", "t": "time", "pos": "position"}
+
+#: peak |ω| component (rad/s) above which undeclared gyro data is refused as "likely deg/s"
+GYRO_PEAK_RAD_S = 50.0
+#: samples at the start whose median |f| is the gravity test's reading
+START_SAMPLES = 64
+
+
+def unit_key(u: str) -> str:
+    """Normalise a unit string: lower case, no spaces, ``deg/sec`` → ``deg/s``."""
+    return (u.strip().lower().replace(" ", "").replace("deg/sec", "deg/s").replace("rad/sec", "rad/s")
+            .replace("degrees/s", "deg/s").replace("m/sec", "m/s"))
+
+
+def factor(unit: str, quantity: str, where: str = "") -> float:
+    """Factor converting ``unit`` to the SI unit of ``quantity`` (InputError if unknown or of another quantity)."""
+    key = unit_key(unit)
+    if key not in UNITS:
+        raise InputError(f"{where}unknown unit {unit!r} for {quantity} (known: {', '.join(_known(quantity))})")
+    q, f = UNITS[key]
+    if q != quantity:
+        raise InputError(f"{where}unit {unit!r} is a {q} unit, not a {quantity} unit")
+    return f
+
+
+def _known(quantity: str) -> list[str]:
+    return [k for k, (q, _) in UNITS.items() if q == quantity]
+
+
+def parse_units(spec: str | Mapping[str, str] | None, flag: str = "--units") -> dict[str, str]:
+    """``"accel=g,gyro=deg/s"`` (or a dict) → ``{"accel": "g", "gyro": "deg/s"}``, validated.
+
+    Quantities: ``time``, ``accel``, ``gyro``, ``angacc``, ``mag`` (aliases ``acc``, ``gyr``).
+
+    Examples
+    --------
+    >>> parse_units("acc=g, gyro=deg/s")
+    {'accel': 'g', 'gyro': 'deg/s'}
+    """
+    if spec is None:
+        return {}
+    if isinstance(spec, str):
+        pairs = []
+        for part in spec.split(","):
+            if not part.strip():
+                continue
+            if "=" not in part:
+                raise InputError(f"{flag}: {part.strip()!r} is not QUANTITY=UNIT (e.g. {flag} accel=g,gyro=deg/s)")
+            k, v = part.split("=", 1)
+            pairs.append((k.strip(), v.strip()))
+    else:
+        pairs = [(str(k), str(v)) for k, v in dict(spec).items()]
+    out: dict[str, str] = {}
+    for k, v in pairs:
+        q = _ALIASES.get(k.lower(), k.lower())
+        if q not in SI or q == "position":
+            raise InputError(f"{flag}: unknown quantity {k!r} (use time, accel, gyro, angacc, mag)")
+        factor(v, q, f"{flag}: {q}: ")
+        out[q] = v
+    return out
+
+
+def check_plausible(where: str, channels: Mapping[str, tuple[np.ndarray, str, bool]], accel_kind: str | None) -> None:
+    """Refuse channels whose undeclared unit is implausibly SI (see the module docstring).
+
+    Parameters
+    ----------
+    where : str
+        ``"FILE: "`` prefix for messages.
+    channels : mapping quantity → (values (N, 3) as converted to SI, column names, declared)
+        ``quantity`` in ``accel``, ``gyro``; others are not judged.
+    accel_kind : {"specific_force", "kinematic", None}
+        ``None`` (not stated) and ``"specific_force"`` are judged by the gravity test.
+
+    Raises
+    ------
+    InputError
+        One line: channel, columns, what it reads, the likely unit and the flag.
+    """
+    if "gyro" in channels:
+        w, cols, declared = channels["gyro"]
+        if not declared and w.size:
+            peak = float(np.max(np.abs(w)))
+            if peak > GYRO_PEAK_RAD_S:
+                as_deg = peak * _DEG
+                hint = "likely deg/s" if as_deg <= GYRO_PEAK_RAD_S else "implausible even as deg/s"
+                raise InputError(
+                    f"{where}channel gyro ({cols}) has no declared unit and peaks at {peak:.4g}: implausible in "
+                    f"rad/s (> {GYRO_PEAK_RAD_S:g}), {as_deg:.3g} rad/s if deg/s: {hint}; declare it with "
+                    f"--units gyro=deg/s (API units={{'gyro': 'deg/s'}}) or --units gyro=rad/s to keep rad/s"
+                )
+    if "accel" in channels and accel_kind != "kinematic":
+        f, cols, declared = channels["accel"]
+        if not declared and f.size:
+            m = float(np.median(np.linalg.norm(f[:START_SAMPLES], axis=1)))
+            if 0.6 * G0 <= m <= 1.4 * G0:
+                return
+            if 0.6 <= m <= 1.4:
+                likely, flag = "g", "accel=g"
+            elif 600 <= m <= 1400:
+                likely, flag = "mg", "accel=mg"
+            else:
+                raise InputError(
+                    f"{where}channel accel ({cols}) has no declared unit and its magnitude at the start reads "
+                    f"{m:.4g}: specific force at rest reads about {G0} m/s^2 (1 g, 1000 mg); declare the unit "
+                    f"(--units accel=g|mg|m/s^2) or, if it is kinematic acceleration without gravity, "
+                    f"--accel-kind kinematic (API accel_kind='kinematic')"
+                )
+            raise InputError(
+                f"{where}channel accel ({cols}) has no declared unit and its magnitude at the start reads "
+                f"{m:.4g}, not about {G0} m/s^2: likely {likely}; declare it with --units {flag} "
+                f"(API units={{'accel': '{likely}'}}) or --units accel=m/s^2 to keep m/s^2"
+            )
+
+
+def gravity_present(where: str, f: np.ndarray, cols: str, stated: Any) -> None:
+    """Refuse declared specific force that shows no gravity at the start, unless ``accel_kind`` was stated.
+
+    A specific-force accelerometer at rest reads ≈ 9.81 m/s²; one reading less than
+    half of that at the start most likely holds kinematic acceleration (such as
+    impact kinematics at a centre of gravity), which integrated as specific force
+    would add a 1 g fall.  Passing ``accel_kind="specific_force"`` explicitly skips this.
+    """
+    if stated is not None or not f.size:
+        return
+    m = float(np.median(np.linalg.norm(f[:START_SAMPLES], axis=1)))
+    if m < 0.5 * G0:
+        raise InputError(
+            f"{where}channel accel ({cols}) reads {m:.4g} m/s^2 at the start, far below gravity ({G0} m/s^2): "
+            f"not specific force at rest; if it is kinematic acceleration pass --accel-kind kinematic "
+            f"(API accel_kind='kinematic'), or --accel-kind specific_force to integrate it as specific force"
+        )
