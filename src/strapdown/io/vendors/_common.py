@@ -1,0 +1,68 @@
+"""Helpers the vendor readers share: counter unwrapping, header lookup, orientation columns."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ... import quaternion as quat
+
+__all__ = ["unwrap", "find", "triple", "euler_zyx_deg_to_quat", "preamble_rate"]
+
+
+def unwrap(counter: np.ndarray, modulus: int) -> np.ndarray:
+    """A counter that wraps at ``modulus`` as a monotonic float64 count (NaN entries stay NaN).
+
+    Each step is taken modulo ``modulus`` (so a step across the wrap is small and
+    positive); lost samples remain as larger steps.
+
+    >>> unwrap(np.array([65534.0, 65535, 0, 1, 4]), 65536).tolist()
+    [65534.0, 65535.0, 65536.0, 65537.0, 65540.0]
+    """
+    c = np.asarray(counter, dtype=np.float64)
+    ok = np.isfinite(c)
+    out = np.full(c.shape, np.nan)
+    v = c[ok]
+    if v.size:
+        steps = np.mod(np.diff(v), modulus)
+        out[ok] = v[0] + np.concatenate([[0.0], np.cumsum(steps)])
+    return out
+
+
+def find(names: list[str], *candidates: str) -> int | None:
+    """Index of the first header cell equal (case-insensitive, ignoring spaces) to one of ``candidates``."""
+    norm = [re.sub(r"\s+", "", n).lower() for n in names]
+    for c in candidates:
+        c = re.sub(r"\s+", "", c).lower()
+        if c in norm:
+            return norm.index(c)
+    return None
+
+
+def triple(names: list[str], pattern: str, axes: str = "XYZ") -> list[int] | None:
+    """Indices of ``pattern.format(axis)`` for each axis, or None unless all are present."""
+    idx = [find(names, pattern.format(a)) for a in axes]
+    return None if any(i is None for i in idx) else idx  # type: ignore[return-value]
+
+
+def euler_zyx_deg_to_quat(yaw_pitch_roll_deg: np.ndarray) -> np.ndarray:
+    """Intrinsic ZYX Euler angles (deg: yaw, pitch, roll) → quaternions wxyz body → frame, (M, 4); NaN kept."""
+    from scipy.spatial.transform import Rotation
+
+    a = np.asarray(yaw_pitch_roll_deg, dtype=float)
+    ok = np.all(np.isfinite(a), axis=1)
+    out = np.full((a.shape[0], 4), np.nan)
+    if ok.any():
+        out[ok] = quat.from_xyzw(Rotation.from_euler("ZYX", a[ok], degrees=True).as_quat())
+    return out
+
+
+def preamble_rate(lines: list[str]) -> float | None:
+    """A sample rate stated in preamble lines (``Update Rate: 100.0Hz``, ``Sample Rate,128``, ``DataRate=60``)."""
+    for ln in lines:
+        m = re.search(r"(?:update|sample|sampling|output|data)\s*_?rate\s*[:=,\t ]\s*\"?([0-9]+(?:\.[0-9]*)?)", ln,
+                      re.IGNORECASE)
+        if m:
+            return float(m.group(1))
+    return None

@@ -1,0 +1,141 @@
+"""APDM Opal exports (Mobility Lab / Motion Studio): CSV and ``.h5``.
+
+CSV layout: preamble lines (``Format=8``, ``Sample Rate,128.0`` …), a header of
+``SENSOR/QUANTITY/AXIS`` cells (``Lumbar/Accelerometer/X``, ``Lumbar/Gyroscope/Y``,
+``Lumbar/Magnetometer/Z``, ``Lumbar/Orientation/S`` …) with a ``Time`` column, a
+unit row (``s``, ``m/s^2``, ``rad/s``, ``uT``), the samples.  Several sensors
+share one file; each is named by its label (``Lumbar``).  The older
+``Format=7`` layout has no unit row and a ``Time`` column in µs since 1970; its
+channels are in APDM's fixed units (m/s², rad/s, µT).
+
+``.h5`` (h5py): ``/Sensors/<id>/{Accelerometer, Gyroscope, Magnetometer, Time}``
+(m/s², rad/s, µT; ``Time`` in µs since 1970) and the label in the
+``/Sensors/<id>/Configuration`` attribute ``Label 0``; APDM's own orientation
+estimate ``/Processed/<id>/Orientation`` (scalar first) becomes the reference
+stream with ``kind="filter"``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...trial import InputError
+from ..assemble import Channel, RawSensor
+from ..table import read_table
+from ..units import UNITS, unit_key
+from ._common import preamble_rate
+
+__all__ = ["raw_sensors", "raw_sensors_h5"]
+
+_FIXED = {"accel": "m/s^2", "gyro": "rad/s", "magnetometer": "uT"}
+_Q = {"accelerometer": "accel", "gyroscope": "gyro", "magnetometer": "magnetometer", "orientation": "orientation"}
+
+
+def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
+    """One :class:`RawSensor` per APDM sensor label (CSV or ``.h5``, see the module docstring)."""
+    with open(path, "rb") as fh:
+        if fh.read(8) == b"\x89HDF\r\n\x1a\n":
+            return raw_sensors_h5(path)
+    raw_bytes = Path(path).read_bytes()
+    table = read_table(path, raw=raw_bytes)
+    names = [c.strip() for c in table.header[0]]
+    unit_row = None
+    if len(table.header) >= 2:
+        cand = [c.strip() for c in table.header[-1]]
+        if any(unit_key(c) in UNITS for c in cand if c):
+            unit_row = cand
+    fmt7 = any(re.match(r"format\s*[=,:]\s*7\b", ln.strip(), re.IGNORECASE) for ln in table.preamble)
+    groups: dict[str, dict[str, dict[str, int]]] = {}
+    t_idx = None
+    for i, n in enumerate(names):
+        if n.lower() in ("time", "time (s)", "time (us)"):
+            t_idx = i
+            continue
+        parts = n.split("/")
+        if len(parts) == 3 and parts[1].lower() in _Q:
+            groups.setdefault(parts[0], {}).setdefault(_Q[parts[1].lower()], {})[parts[2].lower()] = i
+    if not groups:
+        raise InputError(f"{path}: APDM CSV without SENSOR/QUANTITY/AXIS columns")
+    col = table.float_column
+    rate = preamble_rate(table.preamble)
+    time_ns = time = None
+    tunit = None
+    if t_idx is not None:
+        unit = unit_row[t_idx] if unit_row and unit_row[t_idx] else None
+        if unit is None and not fmt7:
+            m = re.search(r"\((\w+)\)", names[t_idx])
+            unit = m.group(1) if m else None
+        if unit is None:
+            unit = "us"  # Format=7 (and unitless): µs since 1970
+        unit = {"µs": "us"}.get(unit, unit)
+        t = col(t_idx)
+        from ..assemble import epoch_unit
+        from ..csv import exact_stamps_ns
+
+        f = {"s": 1, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}.get(unit, 1.0)
+        if len(t) and epoch_unit(t[0] * f):
+            time_ns = exact_stamps_ns(table, t_idx, unit, raw_bytes)
+        else:
+            time, tunit = t, unit
+    out = []
+    for label, qs in groups.items():
+        chans = {}
+        for attr in ("accel", "gyro", "magnetometer"):
+            axes = qs.get(attr, {})
+            if all(a in axes for a in "xyz"):
+                idx = [axes[a] for a in "xyz"]
+                unit = (unit_row[idx[0]] or None) if unit_row else _FIXED[attr]
+                chans[attr] = Channel(np.column_stack([col(i) for i in idx]), unit, [names[i] for i in idx])
+        raw = RawSensor(name=label, source=str(path), format="apdm", first_line=table.first_line, channels=chans,
+                        time=time, time_ns=time_ns, time_unit=tunit if time is not None else None,
+                        time_column=names[t_idx] if t_idx is not None else "time", rate_hz=rate,
+                        notes=list(table.notes), meta={"encoding": table.encoding, "layout": "Format=7" if fmt7 else "CSV"})
+        o = qs.get("orientation", {})
+        keys = [k for k in ("s", "x", "y", "z") if k in o] if "s" in o else [k for k in "wxyz" if k in o]
+        if len(keys) == 4:
+            raw.ref_quaternion = np.column_stack([col(o[k]) for k in keys])
+            raw.ref_kind, raw.ref_source = "filter", f"APDM {label}/Orientation"
+        out.append(raw)
+    return out
+
+
+def raw_sensors_h5(path: str | Path) -> list[RawSensor]:
+    """APDM ``.h5``: one :class:`RawSensor` per ``/Sensors/<id>`` group."""
+    import h5py
+
+    out = []
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise InputError(f"{path}: not a readable HDF5 file ({exc})") from None
+    with f:
+        if "Sensors" not in f:
+            raise InputError(f"{path}: HDF5 file without a /Sensors group (not an APDM recording)")
+        for sid, g in f["Sensors"].items():
+            label = sid
+            conf = g.get("Configuration")
+            if conf is not None and "Label 0" in conf.attrs:
+                v = conf.attrs["Label 0"]
+                label = (v.decode() if isinstance(v, bytes) else str(v)).strip("\x00 ") or sid
+            chans = {}
+            for attr, key in (("accel", "Accelerometer"), ("gyro", "Gyroscope"), ("magnetometer", "Magnetometer")):
+                if key in g:
+                    a = np.asarray(g[key][()], dtype=np.float64)
+                    chans[attr] = Channel(a, _FIXED[attr], [f"/Sensors/{sid}/{key}"])
+            if "Time" not in g:
+                raise InputError(f"{path}: /Sensors/{sid} has no Time dataset")
+            t_us = np.asarray(g["Time"][()]).astype(np.int64)
+            raw = RawSensor(name=label, source=str(path), format="apdm-h5", first_line=0, channels=chans,
+                            time_ns=t_us * 1000, time_column=f"/Sensors/{sid}/Time", meta={"sensor_id": sid})
+            if conf is not None and "Sample Rate" in conf.attrs:
+                raw.rate_hz = float(np.asarray(conf.attrs["Sample Rate"]).ravel()[0])
+            proc = f.get(f"Processed/{sid}/Orientation")
+            if proc is not None:
+                raw.ref_quaternion = np.asarray(proc[()], dtype=np.float64)
+                raw.ref_kind, raw.ref_source = "filter", f"/Processed/{sid}/Orientation"
+            out.append(raw)
+    return out

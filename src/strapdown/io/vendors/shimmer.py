@@ -1,0 +1,98 @@
+"""Shimmer Consensys CSV exports (Shimmer3 IMU; one or several devices in one file).
+
+Layout: an optional ``"sep=,"`` (or ``sep=\\t``) line, then three header rows —
+signal names ``<Device>_<Signal>_CAL`` (e.g. ``Shimmer_8A3E_Accel_LN_X_CAL``),
+the format row (``CAL`` / ``RAW``), the unit row (``ms``, ``m/(s^2)``,
+``deg/s``, ``local_flux``) — and the samples.  Only calibrated (``CAL``) columns
+are used:
+
+==============================  ====================================================
+``Timestamp_Unix_CAL``          ms since 1970 — the time base (exact int64-ns origin)
+``Timestamp_CAL``               ms since the device started (used when the Unix
+                                stamps repeat or are absent)
+``Accel_LN_X/Y/Z_CAL``          low-noise accelerometer, specific force (``Accel_WR``,
+                                the wide-range one, when there is no LN)
+``Gyro_X/Y/Z_CAL``              angular rate
+``Mag_X/Y/Z_CAL``               magnetometer (``local_flux`` has no SI factor: kept as extra)
+==============================  ====================================================
+
+Units come from the unit row.  Each device is a sensor named by its prefix
+(``Shimmer_8A3E``); choose one with ``sensor=``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..assemble import Channel, RawSensor, epoch_unit
+from ..table import read_table
+from ..units import UNITS, unit_key
+
+__all__ = ["raw_sensors"]
+
+_SIGNAL = re.compile(r"^(?P<dev>.+?)_(?P<sig>Timestamp_Unix|Timestamp|Accel_LN|Accel_WR|Accel|Gyro|Mag)"
+                     r"(?:_(?P<axis>[XYZ]))?_(?P<kind>CAL|RAW|U)$", re.IGNORECASE)
+
+
+def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
+    """One :class:`RawSensor` per Shimmer device in the file (see the module docstring)."""
+    raw_bytes = Path(path).read_bytes()
+    table = read_table(path, raw=raw_bytes)
+    rows = table.header
+    names = [c.strip() for c in rows[0]]
+    units_row = [c.strip() for c in rows[-1]] if len(rows) >= 2 else [""] * len(names)
+    devices: dict[str, dict[str, int]] = {}
+    for i, n in enumerate(names):
+        m = _SIGNAL.match(n)
+        if not m or m.group("kind").upper() != "CAL":
+            continue
+        key = m.group("sig").lower() + (f"_{m.group('axis').lower()}" if m.group("axis") else "")
+        devices.setdefault(m.group("dev"), {})[key] = i
+    out = []
+    col = table.float_column
+    for dev, g in devices.items():
+        chans: dict[str, Channel] = {}
+        notes = list(table.notes)
+        extra: dict[str, np.ndarray] = {}
+        acc = "accel_ln" if "accel_ln_x" in g else "accel_wr" if "accel_wr_x" in g else "accel"
+        for attr, prefix in (("accel", acc), ("gyro", "gyro"), ("magnetometer", "mag")):
+            idx = [g.get(f"{prefix}_{a}") for a in "xyz"]
+            if any(i is None for i in idx):
+                continue
+            unit = units_row[idx[0]] or None
+            if attr == "magnetometer" and (unit is None or unit_key(unit) not in UNITS):
+                notes.append(f"{dev} magnetometer unit {unit!r} has no SI factor: kept as extra columns")
+                for i in idx:
+                    extra[names[i]] = col(i)
+                continue
+            chans[attr] = Channel(np.column_stack([col(i) for i in idx]), unit, [names[i] for i in idx])
+        if "accel_ln_x" in g and "accel_wr_x" in g:
+            notes.append(f"{dev}: used the low-noise accelerometer (Accel_LN); Accel_WR kept as extra columns")
+            for a in "xyz":
+                extra[names[g[f'accel_wr_{a}']]] = col(g[f"accel_wr_{a}"])
+        raw = RawSensor(name=dev, source=str(path), format="shimmer", first_line=table.first_line, channels=chans,
+                        notes=notes, extra=extra, meta={"encoding": table.encoding, "delimiter": table.delimiter})
+        unix, rel = g.get("timestamp_unix"), g.get("timestamp")
+        t_unix = col(unix) if unix is not None else None
+        usable = t_unix is not None and np.all(np.diff(t_unix) > 0)
+        if usable:
+            from ..csv import exact_stamps_ns
+
+            unit = units_row[unix] or "ms"
+            raw.time_ns = exact_stamps_ns(table, unix, {"µs": "us"}.get(unit, unit), raw_bytes) \
+                if epoch_unit(t_unix[0] * 1e-3) else None
+            if raw.time_ns is None:
+                raw.time, raw.time_unit = t_unix, unit
+            raw.time_column = names[unix]
+        elif rel is not None:
+            raw.time, raw.time_unit, raw.time_column = col(rel), units_row[rel] or "ms", names[rel]
+            if t_unix is not None:
+                notes.append(f"{names[unix]} repeats or goes backwards (ms resolution): time from {names[rel]}")
+        elif t_unix is not None:
+            raw.time, raw.time_unit, raw.time_column = t_unix, units_row[unix] or "ms", names[unix]
+        out.append(raw)
+    return out
