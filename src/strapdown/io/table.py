@@ -177,16 +177,15 @@ def _sniff(lines: list[str], delimiter: str | None) -> tuple[str | None, str]:
 def _layout(lines: list[str], delim: str | None, where: str) -> tuple[int, int, int]:
     """(index of the first header line, index of the first data line, number of columns)."""
     split = [_split(ln, delim) if ln.strip() and not _comment(ln) else [] for ln in lines]
+    numeric = [len(c) >= 2 and _numeric(c) * 2 > len(c) for c in split]
     for k in range(len(split)):
-        cells = split[k]
-        n = len(cells)
-        if n < 2 or _numeric(cells) * 2 <= n:
+        if not numeric[k]:
             continue
-        nxt = next((s for s in split[k + 1 :] if s), None)
-        if nxt is not None and len(nxt) != n and k + 2 < len(split) and _numeric(nxt) * 2 > len(nxt):
-            continue
+        counts = [len(split[j]) for j in range(k, len(split)) if numeric[j]]
+        vals, freq = np.unique(counts, return_counts=True)
+        n = int(vals[int(np.argmax(freq))])
         h = k
-        while h > 0 and split[h - 1] and abs(len(split[h - 1]) - n) <= 1 and _numeric(split[h - 1]) * 2 <= n:
+        while h > 0 and split[h - 1] and abs(len(split[h - 1]) - n) <= 1 and not numeric[h - 1]:
             h -= 1
         return h, k, n
     raise InputError(f"{where}: no table found (no line of numbers after the header)")
@@ -266,7 +265,8 @@ def read_table(
     try:
         data = pcsv.read_csv(
             pa.py_buffer(body),
-            read_options=pcsv.ReadOptions(autogenerate_column_names=True, encoding="utf8" if enc != "latin-1" else "latin1",
+            read_options=pcsv.ReadOptions(column_names=[f"f{i}" for i in range(n)],
+                                          encoding="utf8" if enc != "latin-1" else "latin1",
                                           block_size=1 << 24),
             parse_options=pcsv.ParseOptions(delimiter=delim or " ", invalid_row_handler=on_bad),
             convert_options=pcsv.ConvertOptions(column_types=types, decimal_point=decimal,
