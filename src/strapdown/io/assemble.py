@@ -190,9 +190,8 @@ def build(
 
     for ch, c in raw.channels.items():
         v = pick(c.values)
-        bad = ~np.isfinite(v)
-        if bad.any():
-            r, j = np.argwhere(bad)[0]
+        if not np.isfinite(v).all():
+            r, j = np.argwhere(~np.isfinite(v))[0]
             what = "NaN" if np.isnan(v[r, j]) else "inf"
             raise InputError(f"{w}column '{c.columns[j]}' has {what} at line {raw.first_line + rows[r]} (sample {r})")
 
@@ -227,26 +226,29 @@ def build(
     else:
         raise InputError(f"{w}no time column: give the rate with --rate HZ (API rate=) or map one with "
                          f"--columns time=NAME")
-    order = np.arange(key.shape[0])
+    order = None  # None: samples in file order
     if sort:
-        order = np.argsort(key, kind="stable")
-        moved = int(np.count_nonzero(order != np.arange(order.shape[0])))
+        o = np.argsort(key, kind="stable")
+        moved = int(np.count_nonzero(o != np.arange(o.shape[0])))
         if moved:
             repairs.append(f"sorted by '{source}': {moved} samples changed place")
-    s = key[order]
+            order = o
+    s = key if order is None else key[order]
     if dedupe:
         dup = np.concatenate([[False], s[1:] == s[:-1]])
         if dup.any():
+            o = np.arange(key.shape[0]) if order is None else order
             repairs.append(f"dropped {int(dup.sum())} samples with a repeated stamp (kept the first of each), "
-                           f"first at line {raw.first_line + rows[order[_first_bad(dup)]]}")
-            order = order[~dup]
+                           f"first at line {raw.first_line + rows[o[_first_bad(dup)]]}")
+            order = o[~dup]
             s = key[order]
     step = np.diff(s)
-    if np.any(step <= 0):
+    if not np.all(step > 0):
+        o = np.arange(key.shape[0]) if order is None else order
         k = _first_bad(step <= 0) + 1
         what, fix = ("is duplicate", "--dedupe (API dedupe=True)") if step[k - 1] == 0 else \
             ("is non-monotonic", "--sort (API sort=True)")
-        raise InputError(f"{w}column '{source}' {what} at line {raw.first_line + rows[order[k]]} (sample {k}): "
+        raise InputError(f"{w}column '{source}' {what} at line {raw.first_line + rows[o[k]]} (sample {k}): "
                          f"{s[k].item()!r} after {s[k - 1].item()!r}; pass {fix} to repair")
     if s.shape[0] < 2:
         raise InputError(f"{w}{s.shape[0]} sample(s); a trial needs at least 2")
@@ -255,13 +257,15 @@ def build(
         t = (s - s[0]).astype(np.float64) / 1e9
     else:
         f = factor(tunit, "time", w)
-        t = s * f if f != 1.0 else s.astype(np.float64, copy=True)
+        t = s * f if f != 1.0 else s
         unit_ep = epoch_unit(t[0]) if declared_time else None
         if unit_ep is not None:  # absolute float seconds without an exact parse: keep an origin anyway
             origin_ns = int(round(float(t[0]) * 1e9))
             t = t - t[0]
-    final = rows[order]  # file row of each kept sample
-    sel = None if final.shape[0] == n and np.all(final == np.arange(n)) else final
+    if order is None and keep is None:
+        sel = None
+    else:
+        sel = rows if order is None else rows[order]  # file row of each kept sample
 
     def take(a):
         return a if sel is None or a is None else a[sel]
@@ -273,7 +277,7 @@ def build(
         unit, declared = resolved[ch]
         f = factor(unit, QUANTITY_OF[ch], w)
         v = take(c.values)
-        si[ch] = v * f if f != 1.0 else np.array(v, dtype=np.float64)
+        si[ch] = v * f if f != 1.0 else v  # Trial copies and freezes
         judged[QUANTITY_OF[ch]] = (si[ch], ", ".join(c.columns), declared)
     check_plausible(w, judged, stated_kind)
     if "accel" in si and resolved["accel"][1] and stated_kind is None:

@@ -154,7 +154,7 @@ def parse_column_map(spec: str | Mapping[str, Any] | None) -> dict[str, list[str
 _SCALE = {"s": 9, "ms": 6, "us": 3, "ns": 0}
 
 
-def exact_stamps_ns(table: Table, i: int, unit: str, raw: bytes) -> np.ndarray:
+def exact_stamps_ns(table: Table, i: int, unit: str, raw: bytes | None = None) -> np.ndarray:
     """Column ``i`` of absolute stamps in ``unit`` as exact int64 ns, parsed as decimals (not via float64)."""
     import pyarrow as pa
 
@@ -342,8 +342,6 @@ def sensors_of(table: Table, *, columns: Any = None, raw: bytes | None = None, f
                 if norm else epoch_unit(time_raw[0])
             if ep is not None:
                 unit_here = norm or ep
-                if raw is None:
-                    raw = Path(where).read_bytes()
                 time_ns = exact_stamps_ns(table, i, unit_here, raw)
                 tunit = unit_here
     counter = table.float_column(shared["counter"]) if "counter" in shared and time_raw is None else None
@@ -469,9 +467,8 @@ def read_csv(
     >>> lo.trial.gyro.shape, lo.meta["reference"]                 # doctest: +SKIP
     """
     path = Path(path)
-    raw = path.read_bytes()
-    table = read_table(path, delimiter=delimiter, raw=raw)
-    sensors = sensors_of(table, columns=columns, raw=raw, fmt=fmt)
+    table = read_table(path, delimiter=delimiter)
+    sensors = sensors_of(table, columns=columns, fmt=fmt)
     chosen = choose_sensor(sensors, sensor, str(path))
     loaded = build(chosen, units=units, accel_kind=accel_kind, rate=rate, dedupe=dedupe, sort=sort,
                    time_offset=time_offset, initial=initial, all_sensors=[s.name for s in sensors])
@@ -606,21 +603,22 @@ def write_csv(
     path = check_output_path(path)
     cols = output_columns(trial, rec, euler_seq)
     n = trial.n
-    chunk = 262_144
     names = [name for name, _ in cols]
     meta = file_meta(trial, rec, initial, euler_seq)
     meta.update(columns=names, rows=n)
-    opts = pcsv.WriteOptions(include_header=False, quoting_style="needed", batch_size=chunk)
-    starts = range(0, n, chunk)
+    opts = pcsv.WriteOptions(include_header=False, quoting_style="needed", batch_size=8192)
     if progress is not None:
-        starts = progress(starts, total=len(starts), desc=f"write {path.name}", unit="chunk")
-    with atomic_output(path, "wb") as (_, fh):
+        progress = progress(range(1), total=1, desc=f"write {path.name}", unit="file")
+    table = pa.table([pa.array(np.ascontiguousarray(v)) for _, v in cols], names=names)
+    with atomic_output(path, "wb") as (tmp, fh):
         fh.write((",".join(names) + "\n").encode("utf-8"))
-        schema = pa.schema([(nm, pa.float64()) for nm in names])
-        with pcsv.CSVWriter(fh, schema, write_options=opts) as w:
-            for s in starts:
-                e = min(n, s + chunk)
-                w.write_batch(pa.record_batch([pa.array(np.ascontiguousarray(v[s:e])) for _, v in cols], schema=schema))
+        fh.flush()
+        # pyarrow writes straight to the temporary file (its own buffered C++ stream), after the header.
+        with pa.OSFile(str(tmp), "a") as out:
+            pcsv.write_csv(table, out, write_options=opts)
+        if progress is not None:
+            for _ in progress:
+                pass
     with atomic_output(sidecar_path(path), "w") as (_, fh):
         json.dump(meta, fh, indent=1)
         fh.write("\n")

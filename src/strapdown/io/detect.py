@@ -80,9 +80,8 @@ def raw_sensors(path: str | Path, fmt: str | None = None, **opts: Any):
         from .csv import sensors_of
         from .table import read_table
 
-        raw = path.read_bytes()
-        table = read_table(path, delimiter=opts.get("delimiter"), raw=raw)
-        return fmt, sensors_of(table, columns=opts.get("columns"), raw=raw, fmt=fmt)
+        table = read_table(path, delimiter=opts.get("delimiter"))
+        return fmt, sensors_of(table, columns=opts.get("columns"), fmt=fmt)
     if fmt == "mcap":
         raise InputError(f"{path}: MCAP files are listed by topic, not sensor")
     return fmt, _module(fmt).raw_sensors(path, **{k: v for k, v in opts.items() if k in ("columns", "delimiter")})

@@ -227,12 +227,16 @@ def read_table(
     path = Path(path)
     where = str(path)
     if raw is None:
-        raw = path.read_bytes()
-    if not raw.strip():
+        with open(path, "rb") as fh:
+            headb = fh.read(HEAD_BYTES)
+    else:
+        headb = raw[:HEAD_BYTES]
+    if not headb.strip() and (len(headb) < HEAD_BYTES or not (raw or path.read_bytes()).strip()):
         raise InputError(f"{where}: empty file")
-    enc, head, bom = decode_head(raw, where)
+    enc, head, bom = decode_head(headb, where)
     notes = []
     if enc.startswith("utf-16"):
+        raw = raw if raw is not None else path.read_bytes()
         text = raw[bom:].decode(enc)
         raw, bom, head = text.encode("utf-8"), 0, text[:HEAD_BYTES]
         notes.append(f"text decoded as {enc.upper()}")
@@ -246,15 +250,21 @@ def read_table(
     if header_rows is not None:
         h = max(0, k - header_rows)
     header = [(_split(ln, delim) + [""] * n)[:n] for ln in lines[h:k]]
-    # Byte offset of line k in the (UTF-8 or Latin-1) bytes: count line breaks.
-    offset = bom
-    for _ in range(k):
-        nl = raw.find(b"\n", offset)
-        offset = nl + 1
-    body = raw[offset:]
-    if delim is None:
-        body = re.sub(rb"[ \t]+", b" ", body)
-        body = re.sub(rb"(?m)^ | (?=\r?$)", b"", body)
+    # pyarrow reads the file itself (threads, no copy) unless the bytes must be changed first.
+    direct = raw is None and delim is not None and bom == 0
+    if direct:
+        source: Any = str(path)
+        skip = k
+    else:
+        raw = raw if raw is not None else path.read_bytes()
+        offset = bom
+        for _ in range(k):  # byte offset of line k: count line breaks
+            offset = raw.find(b"\n", offset) + 1
+        body = raw[offset:]
+        if delim is None:
+            body = re.sub(rb"[ \t]+", b" ", body)
+            body = re.sub(rb"(?m)^ | (?=\r?$)", b"", body)
+        source, skip = pa.py_buffer(body), 0
     bad: list[Any] = []
 
     def on_bad(row):
@@ -264,10 +274,9 @@ def read_table(
     types = {f"f{i}": t for i, t in (column_types or {}).items()}
     try:
         data = pcsv.read_csv(
-            pa.py_buffer(body),
-            read_options=pcsv.ReadOptions(column_names=[f"f{i}" for i in range(n)],
-                                          encoding="utf8" if enc != "latin-1" else "latin1",
-                                          block_size=1 << 24),
+            source,
+            read_options=pcsv.ReadOptions(column_names=[f"f{i}" for i in range(n)], skip_rows=skip,
+                                          encoding="utf8" if enc != "latin-1" else "latin1"),
             parse_options=pcsv.ParseOptions(delimiter=delim or " ", invalid_row_handler=on_bad),
             convert_options=pcsv.ConvertOptions(column_types=types, decimal_point=decimal,
                                                 include_columns=None if include is None else [f"f{i}" for i in include],
@@ -277,13 +286,17 @@ def read_table(
     except pa.ArrowInvalid as exc:
         if bad:
             row = bad[0]
-            pos = body.find(row.text.encode("utf-8", errors="ignore")) if row.text else -1
-            line = k + 1 + (body.count(b"\n", 0, pos) if pos >= 0 else 0)
+            if direct:
+                whole = path.read_bytes()
+                pos = whole.find(row.text.encode("utf-8", errors="ignore")) if row.text else -1
+                line = whole.count(b"\n", 0, pos) + 1 if pos >= 0 else k + 1
+            else:
+                pos = body.find(row.text.encode("utf-8", errors="ignore")) if row.text else -1
+                line = k + 1 + (body.count(b"\n", 0, pos) if pos >= 0 else 0)
             raise InputError(f"{where}: line {line} has {row.actual_columns} field(s), the header has "
                              f"{row.expected_columns}") from None
         msg = str(exc).splitlines()[0]
-        m = re.search(r"column #(\d+)", msg)
-        if m and "data loss" in msg:
+        if "data loss" in msg:
             raise
         raise InputError(f"{where}: cannot parse the table: {msg}") from None
     if include is None and data.num_columns != n:

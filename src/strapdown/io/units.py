@@ -125,7 +125,7 @@ def check_plausible(where: str, channels: Mapping[str, tuple[np.ndarray, str, bo
     if "gyro" in channels:
         w, cols, declared = channels["gyro"]
         if not declared and w.size:
-            peak = float(np.max(np.abs(w)))
+            peak = max(float(w.max()), -float(w.min()))
             if peak > GYRO_PEAK_RAD_S:
                 as_deg = peak * _DEG
                 hint = "likely deg/s" if as_deg <= GYRO_PEAK_RAD_S else "implausible even as deg/s"

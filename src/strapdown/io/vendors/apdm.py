@@ -40,7 +40,7 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
     with open(path, "rb") as fh:
         if fh.read(8) == b"\x89HDF\r\n\x1a\n":
             return raw_sensors_h5(path)
-    raw_bytes = Path(path).read_bytes()
+    raw_bytes = None  # pyarrow reads the file itself
     table = read_table(path, raw=raw_bytes)
     names = [c.strip() for c in table.header[0]]
     unit_row = None

@@ -40,7 +40,7 @@ _SIGNAL = re.compile(r"^(?P<dev>.+?)_(?P<sig>Timestamp_Unix|Timestamp|Accel_LN|A
 
 def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
     """One :class:`RawSensor` per Shimmer device in the file (see the module docstring)."""
-    raw_bytes = Path(path).read_bytes()
+    raw_bytes = None  # pyarrow reads the file itself
     table = read_table(path, raw=raw_bytes)
     rows = table.header
     names = [c.strip() for c in rows[0]]
