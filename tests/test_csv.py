@@ -207,7 +207,7 @@ def test_epoch_stamps_keep_an_exact_int64_ns_origin(tmp_path, unit, scale):
 
 
 def test_repeated_stamps_are_refused_then_dropped_with_dedupe_and_reported(tmp_path):
-    text = "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,9.8,0,0,1\n0.01,0,0,9.8,0,0,2\n0.01,0,0,9.8,0,0,2\n0.02,0,0,9.8,0,0,3\n"
+    text = "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,9.8,0,0,1\n0.01,0,0,9.8,0,0,2\n0.01,0,0,9.8,0,0,2.5\n0.02,0,0,9.8,0,0,3\n"
     p = write(tmp_path, text)
     with pytest.raises(sd.InputError, match=r"column 'time' is duplicate at line 4 \(sample 2\): 0.01 after 0.01; pass --dedupe"):
         read_csv(p)
@@ -289,9 +289,11 @@ def test_estimated_reference_offset_recovers_a_known_shift():
 # ------------------------------------------------------------------------------------------------
 def test_reconstruct_from_a_written_csv_reproduces_the_original(tmp_path, capsys):
     out = tmp_path / "coning.csv"
-    assert main(["reconstruct", "coning", "-o", str(out), "--q0", "0.9 0.1 0.3 0.2", "--p0", "1 2 3", "-q"]) == 0
+    assert main(["reconstruct", "coning", "-o", str(out), "--q0", "0.9 0.1 0.3 0.2", "--p0", "1 2 3",
+                 "--method", "rk4", "-q"]) == 0
     sc = sd.scenarios.get("coning")
-    first = sd.reconstruct(sc.trial, sd.InitialState(position=(1, 2, 3), orientation=(0.9, 0.1, 0.3, 0.2)))
+    first = sd.reconstruct(sc.trial, sd.InitialState(position=(1, 2, 3), orientation=(0.9, 0.1, 0.3, 0.2)),
+                           method="rk4")
     again = tmp_path / "again.csv"
     assert main(["reconstruct", str(out), "-o", str(again), "-q"]) == 0
     lo = read_csv(again)

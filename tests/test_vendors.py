@@ -28,7 +28,7 @@ XSENS = """// General information:
 // Coordinate system: ENU
 PacketCounter{d}SampleTimeFine{d}Acc_X{d}Acc_Y{d}Acc_Z{d}Gyr_X{d}Gyr_Y{d}Gyr_Z{d}Mag_X{d}Mag_Y{d}Mag_Z{d}Quat_q0{d}Quat_q1{d}Quat_q2{d}Quat_q3
 65534{d}4294947296{d}0.1{d}0.2{d}9.8{d}0.01{d}0.02{d}0.03{d}0.5{d}0{d}-0.8{d}1{d}0{d}0{d}0
-65535{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN
+65535{d}4294957296{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN{d}NaN
 0{d}4294967196{d}0.1{d}0.2{d}9.7{d}0.01{d}0.02{d}0.04{d}0.5{d}0{d}-0.8{d}0.7071067811865476{d}0{d}0{d}0.7071067811865476
 2{d}3904{d}0.1{d}0.2{d}9.6{d}0.01{d}0.02{d}0.05{d}0.5{d}0{d}-0.8{d}0{d}0{d}0{d}1
 """

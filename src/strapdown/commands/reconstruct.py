@@ -30,7 +30,8 @@ def _floats(n: int):
 def add_engine_options(p: argparse.ArgumentParser) -> None:
     """Method, initial state, gravity and real-data aids (shared with the viewers)."""
     g = p.add_argument_group("reconstruction")
-    g.add_argument("--method", choices=("magnus4", "rk4", "becker"), default="magnus4")
+    g.add_argument("--method", choices=("magnus4", "rk4", "becker"), default=None,
+                   help="attitude method (default: the file's own, else magnus4)")
     g.add_argument("--euler-seq", default="ZYX", choices=SEQUENCES, metavar="SEQ",
                    help="Euler sequence, scipy style: upper case intrinsic, lower case extrinsic (default ZYX)")
     g.add_argument("--gravity", type=_floats(3), default=None, metavar="'GX GY GZ'",
@@ -79,7 +80,10 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
     bias = args.gyro_bias
     if bias is not None and bias != "rest":
         bias = _floats(3)(bias)
-    kw = dict(method=args.method, gravity=gravity, alpha_window=args.alpha_window, gyro_bias=bias,
+    saved = loaded.meta.get("reconstruct_kwargs") or {}  # a strapdown-written CSV's own settings
+    kw = dict(method=args.method or saved.get("method") or "magnus4", gravity=gravity,
+              alpha_window=args.alpha_window if args.alpha_window is not None else saved.get("alpha_window"),
+              gyro_bias=bias,
               rest=rest, level_from_rest=args.level, start=args.start)
     return init, kw
 
