@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from ..io.timing import timing
 from ..trial import InputError

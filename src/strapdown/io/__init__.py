@@ -1,7 +1,7 @@
-"""Reading and writing trials and reconstructions (CSV, MCAP).
+"""Reading and writing trials and reconstructions (CSV, vendor exports, MCAP).
 
-:func:`read` and :func:`write` dispatch on the file extension; the engine never
-imports this package.
+:func:`read` dispatches on the file's content (:mod:`strapdown.io.detect`),
+:func:`write` on the extension; the engine never imports this package.
 """
 
 from __future__ import annotations
@@ -34,7 +34,15 @@ class Loaded:
         Exact truth, for files made from a scenario (``strapdown synth``).
     meta : dict
         Settings needed to reproduce the reconstruction (method, gravity,
-        euler sequence, accel kind, units, source, tool version, …).
+        euler sequence, accel kind, units, source, tool version, …).  Text and
+        vendor readers add ``format``, ``sensor``/``sensors``, ``units`` (as read,
+        per channel), ``extra_columns`` (non-channel numeric columns, unconverted),
+        ``report`` (one line per thing the reader did: encoding, dropped rows,
+        repairs, ignored columns), ``file`` (timing, repairs, ``time_origin_ns``),
+        ``reference`` (a :class:`strapdown.io.reference.Reference` — reference
+        orientation/position on the trial's clock — or None) and, for CSVs written
+        by strapdown, ``reconstruct_kwargs`` (``sd.reconstruct(lo.trial,
+        lo.initial, **lo.meta["reconstruct_kwargs"])`` reproduces the file).
     """
 
     trial: Trial
