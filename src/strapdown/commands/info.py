@@ -32,6 +32,17 @@ def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
     return describe_table(path, **{k: v for k, v in read_opts.items() if k != "progress"})
 
 
+def _as_read(unit: str | None, ch: str) -> str | None:
+    """The unit the file gave, when it is not SI already (None otherwise)."""
+    from ..io.assemble import QUANTITY_OF
+    from ..io.units import factor
+
+    try:
+        return unit if unit is not None and factor(unit, QUANTITY_OF[ch]) != 1.0 else None
+    except InputError:
+        return unit
+
+
 def describe_table(path: Path, **read_opts: Any) -> dict[str, Any]:
     """CSV and vendor files: the sensors in the file and, for one sensor, its channels, timing and report."""
     from ..io import read
@@ -60,7 +71,7 @@ def describe_table(path: Path, **read_opts: Any) -> dict[str, Any]:
             channels[ch] = {"type": "(N, 3) float64", "count": int(a.shape[0]),
                             "units": {"accel": "m/s^2", "gyro": "rad/s", "angular_accel": "rad/s^2",
                                       "magnetometer": "uT"}[ch],
-                            "as_read": loaded.meta.get("units", {}).get(ch)}
+                            "as_read": _as_read(loaded.meta.get("units", {}).get(ch), ch)}
     d.update({"accel_kind": tr.accel_kind, "channels": channels, "timing": loaded.meta.get("file", {}).get("timing")
               or timing(tr.time), "report": loaded.meta.get("report", [])})
     origin = tr.meta.get("time_origin_ns")
@@ -119,7 +130,7 @@ def format_text(d: dict[str, Any]) -> str:
             lines.append(f"accel kind {d['accel_kind']}; {_rate_line(d['timing'])}")
             for name, c in d["channels"].items():
                 lines.append(f"  {name:<14} {c['type']}  {c['count']} samples  [{c['units']}]"
-                             + (f" (read as {c['as_read']})" if c.get("as_read") not in (None, c["units"]) else ""))
+                             + (f" (read as {c['as_read']})" if c.get("as_read") else ""))
         if "time_origin_ns" in d:
             lines.append(f"time origin {d['time_origin_ns']} ns (Unix epoch)")
         ref = d.get("reference")
