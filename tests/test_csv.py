@@ -358,3 +358,17 @@ def test_pipe_closed_by_head_is_not_a_traceback(tmp_path):
     cmd = f"'{sys.executable}' -m strapdown.cli info --json '{p}' | head -c 10"
     r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=120)
     assert "Traceback" not in r.stderr and "BrokenPipe" not in r.stderr, r.stderr
+
+
+def test_csv_benchmark_runs_end_to_end():
+    """Smoke run of benchmarks/bench_csv.py on a small table (no timing assertions)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_csv.py"
+    out = subprocess.run([sys.executable, str(bench), "--samples", "5000", "--repeats", "1"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "sd.write float64 round trip exact: True" in out.stdout
+    assert "sd.read, epoch stamps" in out.stdout and "previous reader / sd.read:" in out.stdout
