@@ -105,7 +105,10 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
 
 def raw_sensors_h5(path: str | Path) -> list[RawSensor]:
     """APDM ``.h5``: one :class:`RawSensor` per ``/Sensors/<id>`` group."""
-    import h5py
+    try:
+        import h5py
+    except ImportError:
+        raise InputError(f"{path}: reading APDM .h5 needs h5py (pip install h5py)") from None
 
     out = []
     try:
