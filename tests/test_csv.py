@@ -372,3 +372,15 @@ def test_csv_benchmark_runs_end_to_end():
     assert out.returncode == 0, out.stderr[-2000:]
     assert "sd.write float64 round trip exact: True" in out.stdout
     assert "sd.read, epoch stamps" in out.stdout and "previous reader / sd.read:" in out.stdout
+
+
+def test_header_and_rows_of_different_width_are_errors_but_trailing_delimiters_are_not(tmp_path):
+    p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,temp\n0,0,0,9.8,0,0,1\n0.01,0,0,9.8,0,0,1\n")
+    with pytest.raises(sd.InputError, match=r"in.csv: line 1: the header has 8 columns but the rows have 7"):
+        read_csv(p)
+    p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y\n0,0,0,9.8,0,0,1\n0.01,0,0,9.8,0,0,1\n", "short.csv")
+    with pytest.raises(sd.InputError, match=r"short.csv: the rows have 7 fields but the header \(line 1\) has 6"):
+        read_csv(p)
+    p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,9.8,0,0,1,\n0.01,0,0,9.8,0,0,2,\n", "trail.csv")
+    lo = read_csv(p)
+    assert lo.trial.gyro[:, 2].tolist() == [1.0, 2.0] and lo.meta["extra_columns"] == {}

@@ -318,6 +318,8 @@ def sensors_of(table: Table, *, columns: Any = None, raw: bytes | None = None, f
         if i in used_all:
             continue
         label = table.header[-1][i].strip() if table.header else f"column {i + 1}"
+        if not label and table.data.column(i).null_count == table.data.num_rows:
+            continue  # the empty column after a trailing delimiter
         if sensor and len(groups) > 1:
             label = f"{sensor}/{label}"
         t = table.data.column(i).type

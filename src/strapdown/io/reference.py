@@ -90,7 +90,11 @@ def estimate_offset(t_imu: np.ndarray, gyro: np.ndarray, ref: Reference, max_lag
     w_imu = np.linalg.norm(gyro, axis=1)
     dt = float(np.median(np.diff(t_imu)))
     lags = np.arange(-int(max_lag_s / dt), int(max_lag_s / dt) + 1)
-    r = np.interp(t_imu, ref.time[ok], w_ref[ok], left=np.nan, right=np.nan)
+    tr = ref.time[ok]
+    r = np.interp(t_imu, tr, w_ref[ok], left=np.nan, right=np.nan)
+    # No rates across reference gaps (occlusion): interpolation there would invent a smooth |ω|.
+    j = np.clip(np.searchsorted(tr, t_imu), 1, tr.shape[0] - 1)
+    r[(tr[j] - tr[j - 1]) > 1.5 * float(np.median(np.diff(tr)))] = np.nan
     a = w_imu - np.nanmean(w_imu)
     b = r - np.nanmean(r)
     score = np.empty(lags.shape[0])

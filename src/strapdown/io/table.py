@@ -249,7 +249,12 @@ def read_table(
     h, k, n = _layout(lines, delim, where)
     if header_rows is not None:
         h = max(0, k - header_rows)
-    header = [(_split(ln, delim) + [""] * n)[:n] for ln in lines[h:k]]
+    raw_header = [_split(ln, delim) for ln in lines[h:k]]
+    for j, cells in enumerate(raw_header):
+        if len(cells) > n and any(c.strip() for c in cells[n:]):
+            raise InputError(f"{where}: line {h + j + 1}: the header has {len(cells)} columns but the rows have {n}")
+    header = [(c + [""] * n)[:n] for c in raw_header]
+    short = [j for j, c in enumerate(raw_header) if len(c) < n]
     # pyarrow reads the file itself (threads, no copy) unless the bytes must be changed first.
     direct = raw is None and delim is not None and bom == 0
     if direct:
@@ -299,6 +304,9 @@ def read_table(
         if "data loss" in msg:
             raise
         raise InputError(f"{where}: cannot parse the table: {msg}") from None
+    if short and include is None and data.column(n - 1).null_count != data.num_rows:
+        raise InputError(f"{where}: the rows have {n} fields but the header (line {h + short[0] + 1}) has "
+                         f"{len(raw_header[short[0]])}")
     if include is None and data.num_columns != n:
         header = [(r + [""] * data.num_columns)[: data.num_columns] for r in header]
     if data.num_rows == 0:
