@@ -384,3 +384,9 @@ def test_header_and_rows_of_different_width_are_errors_but_trailing_delimiters_a
     p = write(tmp_path, "time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,0,9.8,0,0,1,\n0.01,0,0,9.8,0,0,2,\n", "trail.csv")
     lo = read_csv(p)
     assert lo.trial.gyro[:, 2].tolist() == [1.0, 2.0] and lo.meta["extra_columns"] == {}
+
+
+def test_column_map_can_name_the_reference(tmp_path):
+    p = write(tmp_path, "T,AX,AY,AZ,GX,GY,GZ,W,X,Y,Z\n0,0,0,9.8,0,0,1,1,0,0,0\n0.01,0,0,9.8,0,0,1,0,1,0,0\n")
+    lo = read_csv(p, columns="time=T,acc=AX;AY;AZ,gyr=GX;GY;GZ,ref_q=W;X;Y;Z")
+    np.testing.assert_array_equal(lo.meta["reference"].quaternion, [[1, 0, 0, 0], [0, 1, 0, 0]])

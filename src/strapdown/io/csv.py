@@ -258,13 +258,14 @@ def _group(cols: list[tuple[str, str, str | None]], cmap: dict[str, list[str]], 
                 if i is None:
                     avail = ", ".join(repr(c[1]) for c in cols[:30])
                     raise InputError(f"{where}: --columns {key} names {nm!r}, which is not a column (columns: {avail})")
-                canon = key if key in ("time", "counter") else \
-                    f"{key}_{('wxyz' if key == 'ref_q' else 'xyz')[j]}" if key.startswith("ref") else f"{key}_{'xyz'[j]}"
-                if key == "ref_q":
-                    canon = f"ref_q{'wxyz'[j]}"
+                if key in ("time", "counter"):
+                    shared[key] = i
+                elif key == "ref_q":
+                    g[f"ref_q{'wxyz'[j]}"] = i
                 elif key == "ref_p":
-                    canon = f"ref_p{'xyz'[j]}"
-                (shared if key in ("time", "counter") else g)[canon] = i
+                    g[f"ref_p{'xyz'[j]}"] = i
+                else:
+                    g[f"{key}_{'xyz'[j]}"] = i
         groups[""] = g
         return groups, shared
     for i, (sensor, name, unit) in enumerate(cols):
