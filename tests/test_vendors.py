@@ -185,3 +185,14 @@ def test_opensim_sto_attaches_as_reference(tmp_path):
     r = lo.meta["reference"]
     assert r.kind == "reference" and r.time.tolist() == [0.5, 0.51]
     np.testing.assert_array_equal(r.quaternion, [[0, 1, 0, 0], [0, 0, 1, 0]])
+
+
+def test_xsens_like_names_without_the_mt_manager_preamble_are_judged(tmp_path):
+    text = "PacketCounter,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z\n" + "".join(f"{c},0,0,9.81,0,0,{60 * c}\n" for c in range(4))
+    p = write(tmp_path, "logger.csv", text)
+    assert detect(p) == "xsens"
+    with pytest.raises(sd.InputError, match="channel gyro .* no declared unit and peaks at 180: .* likely deg/s"):
+        sd.read(p, rate=100.0)
+    # SampleTimeFine without Movella markers is not taken as a DOT file (whose gyro would be deg/s)
+    p2 = write(tmp_path, "stf.csv", text.replace("PacketCounter", "SampleTimeFine"))
+    assert detect(p2) == "xsens"

@@ -7,7 +7,7 @@ format         recognised by
 ``apdm-h5``    the HDF5 magic and a ``/Sensors`` group
 ``opensim``    a ``.sto``/``.mot`` header ending in ``endheader``
 ``xsens``      ``//`` preamble lines (MT Manager) or ``PacketCounter`` with a ``Acc_``/``Gyr_`` header
-``movella``    ``SampleTimeFine`` with ``Quat_W``/``Gyr_X`` and no ``//`` preamble (Movella DOT)
+``movella``    ``SampleTimeFine`` with ``Quat_W`` or a preamble naming Movella / DOT, no ``//`` preamble
 ``shimmer``    header cells ending in ``_CAL`` with ``Timestamp`` (Consensys)
 ``apdm``       header cells ``SENSOR/Accelerometer/X`` (APDM CSV)
 ``x-io``       x-io headers: ``Gyroscope X (deg/s)``
@@ -52,8 +52,10 @@ def detect(path: str | Path) -> str:
         return "opensim"
     if any(ln.startswith("//") for ln in lines[:60]) and ("acc_" in low or "gyr_" in low or "quat_" in low):
         return "xsens"
-    if "sampletimefine" in low and ("quat_w" in low or "gyr_x" in low or "acc_x" in low):
+    if "sampletimefine" in low and ("quat_w" in low or "movella" in low or "dot" in low.split("sampletimefine")[0]):
         return "movella"
+    if "sampletimefine" in low and ("acc_x" in low or "gyr_x" in low):
+        return "xsens"
     if "packetcounter" in low and ("acc_x" in low or "gyr_x" in low):
         return "xsens"
     if "_cal" in low and "timestamp" in low and ("accel" in low or "gyro" in low):

@@ -67,11 +67,15 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
     table = read_table(path)
     names = [c.strip() for c in table.names()]
     col = table.float_column
+    # Only an MT Manager export (its // preamble) fixes the units; other files with Xsens-like
+    # names are judged for plausibility like any CSV without units.
+    mt_manager = any(ln.lstrip().startswith("//") for ln in table.preamble)
     chans: dict[str, Channel] = {}
     for attr, pat, unit in (("accel", "Acc_{}", "m/s^2"), ("gyro", "Gyr_{}", "rad/s")):
         idx = triple(names, pat)
         if idx is not None:
-            chans[attr] = Channel(np.column_stack([col(i) for i in idx]), unit, [names[i] for i in idx])
+            chans[attr] = Channel(np.column_stack([col(i) for i in idx]), unit if mt_manager else None,
+                                  [names[i] for i in idx])
     used = set()
     for c in chans.values():
         used |= {names.index(n) for n in c.columns}
@@ -80,7 +84,8 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
         m = re.search(r"coordinate system\s*:\s*(\w+)", ln, re.IGNORECASE)
         if m:
             frame = m.group(1).upper()
-    raw = RawSensor(name="", source=str(path), format="xsens", first_line=table.first_line, channels=chans,
+    notes = [] if mt_manager else ["no MT Manager '//' preamble: units not declared, judged for plausibility"]
+    raw = RawSensor(name="", source=str(path), format="xsens", notes=notes, first_line=table.first_line, channels=chans,
                     drop_empty_rows=True, rate_hz=preamble_rate(table.preamble),
                     meta={"encoding": table.encoding, "delimiter": table.delimiter,
                           "preamble": [ln.lstrip("/ ").rstrip() for ln in table.preamble if ln.strip()][:40]})
