@@ -31,7 +31,7 @@ UNITS: dict[str, tuple[str, float]] = {
     "s": ("time", 1.0), "sec": ("time", 1.0), "ms": ("time", 1e-3), "us": ("time", 1e-6),
     "µs": ("time", 1e-6), "μs": ("time", 1e-6), "ns": ("time", 1e-9),
     "m/s^2": ("accel", 1.0), "m/s2": ("accel", 1.0), "m/s²": ("accel", 1.0), "m/(s^2)": ("accel", 1.0),
-    "m/(s2)": ("accel", 1.0), "mps2": ("accel", 1.0),
+    "m/(s2)": ("accel", 1.0), "mps2": ("accel", 1.0), "m/s/s": ("accel", 1.0), "ms^-2": ("accel", 1.0),
     "g": ("accel", G0), "mg": ("accel", G0 * 1e-3),
     "rad/s": ("gyro", 1.0), "deg/s": ("gyro", _DEG), "dps": ("gyro", _DEG), "°/s": ("gyro", _DEG),
     "rad/s^2": ("angacc", 1.0), "rad/s2": ("angacc", 1.0), "rad/s²": ("angacc", 1.0),
