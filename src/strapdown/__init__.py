@@ -19,6 +19,7 @@ Quick start::
 """
 
 from . import quaternion, scenarios
+from . import injury
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -39,6 +40,7 @@ __all__ = [
     "Loaded",
     "scenarios",
     "quaternion",
+    "injury",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",
