@@ -83,7 +83,7 @@ def _resultant(time: Any, accel: Any, what: str) -> tuple[np.ndarray, np.ndarray
     if np.any(a < 0):
         k = int(np.argmax(a < 0))
         raise InputError(
-            f"{what}: a (N,) accel is a resultant and cannot be negative: {a[k]!r} m/s^2 at sample {k} "
+            f"{what}: a (N,) accel is a resultant and cannot be negative: {float(a[k])!r} m/s^2 at sample {k} "
             "(pass the (N, 3) components instead)"
         )
     return t, a
