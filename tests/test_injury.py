@@ -460,3 +460,18 @@ def test_real_impact_from_angular_acceleration_alone(shared_data, name):
     # The report on the α path: HIC uses the same acceleration samples (kinematic in, kinematic out).
     rep = sd.injury.report(rec, cfc="none")
     assert rep["hic15"]["value"] == pytest.approx(sd.injury.hic(tr.time, tr.accel, 0.015).value, rel=1e-12)
+
+
+def test_bench_injury_quick_runs():
+    """Smoke run of benchmarks/bench_injury.py (no timing assertions: it must finish and agree)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in __import__("os").environ.items() if k != "PYISOMME_PYTHON"}
+    out = subprocess.run([sys.executable, str(root / "benchmarks" / "bench_injury.py"), "--quick"],
+                         capture_output=True, text=True, timeout=300, cwd=root, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "== Speed ==" in out.stdout and "pyisomme skipped" in out.stdout
+    assert out.stdout.count("same value and pair") == 2
