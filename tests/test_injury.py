@@ -475,3 +475,10 @@ def test_bench_injury_quick_runs():
     assert out.returncode == 0, out.stderr[-2000:]
     assert "== Speed ==" in out.stdout and "pyisomme skipped" in out.stdout
     assert out.stdout.count("same value and pair") == 2
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    res = doctest.testmod(injury, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted >= 6 and res.failed == 0

@@ -28,7 +28,7 @@ from .reconstruct import STANDARD_GRAVITY
 from .trial import InputError, check_finite, check_time
 
 __all__ = [
-    "HIC", "Clip", "hic", "clip3ms", "peaks", "bric", "bric_risk", "report", "flatten", "plot_data",
+    "HIC", "Clip", "hic", "clip3ms", "peaks", "bric", "bric_risk", "report", "flatten", "header_lines", "plot_data",
     "HIC_LIMITS", "BRIC_CRITICAL", "BRIC_RISK", "DEFAULT_CFC",
 ]
 
@@ -185,7 +185,7 @@ def hic(time: Any, accel: Any, window: float = 0.015) -> HIC:
     >>> a = 9.80665 * 80 * np.sin(np.pi * t / 0.2)                  # 80 g half-sine, 200 ms
     >>> r = hic(t, a, window=0.036)
     >>> round(r.t2 - r.t1, 6), round(r.value)                       # centred, at the limit
-    (0.036, 2024)
+    (0.036, 1993)
     """
     window = float(window)
     if not (window > 0 and math.isfinite(window)):
@@ -495,7 +495,7 @@ def _cfc_fallback(x: np.ndarray, rate_hz: float, cfc: float) -> np.ndarray:
     y_n = a0 x_n + a1 x_{n−1} + a2 x_{n−2} + b1 y_{n−1} + b2 y_{n−2}.  Ends: scipy ``filtfilt``
     with an odd (point-reflected) extension of min(N − 1, 10·rate/CFC) samples.
     """
-    from scipy.signal import filtfilt
+    from scipy.signal import filtfilt  # type: ignore[import-untyped]
 
     wa, (b, a) = _cfc_coefficients(rate_hz, cfc)
     n = x.shape[0]
@@ -609,9 +609,10 @@ def report(rec: Any, cfc: Mapping[str, float | None] | str | None = "standard") 
     filters: dict[str, Any] = {}
     for ch, (name, applied_to, used_by) in what.items():
         entry: dict[str, Any] = {"cfc": None, "applied_to": "none", "used_by": used_by}
-        if setting[ch] is not None:
+        c = setting[ch]
+        if c is not None:
             try:
-                signals[ch], info = _filter(signals[ch], t, setting[ch], name)
+                signals[ch], info = _filter(signals[ch], t, c, name)
                 entry = {**info, "applied_to": applied_to, "used_by": used_by}
             except _NotApplicable as exc:
                 if not standard:  # asked for explicitly: an error, not a silent skip
@@ -628,15 +629,13 @@ def report(rec: Any, cfc: Mapping[str, float | None] | str | None = "standard") 
         "filters": filters,
     }
     for key, win in (("hic15", 0.015), ("hic36", 0.036)):
-        if t[-1] - t[0] < win * (1 - 1e-9):
-            win = float(t[-1] - t[0])  # a shorter record: every window it holds
         r = hic(t, acc_b, window=win)
         lim = HIC_LIMITS[key]
         out[key] = {"value": r.value, "t1_s": r.t1, "t2_s": r.t2, "window_s": r.window, "mean_g": r.mean_g,
                     "limits": dict(lim), "within_limit": {k: r.value <= v for k, v in lim.items()}}
     if t[-1] - t[0] >= 0.003:
-        c = clip3ms(t, acc_b)
-        out["clip3ms"] = {"value_g": c.g, "value_m_s2": c.value, "duration_s": c.duration}
+        clip = clip3ms(t, acc_b)
+        out["clip3ms"] = {"value_g": clip.g, "value_m_s2": clip.value, "duration_s": clip.duration}
     else:
         out["clip3ms"] = None
     crit = BRIC_CRITICAL["average"]
@@ -666,6 +665,22 @@ def flatten(rep: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def header_lines(rep: Mapping[str, Any], prefix: str = "injury") -> list[str]:
+    """The report as CSV comment lines, ``# injury.hic15.value = 117.39…`` (values JSON-encoded).
+
+    For a CSV writer that puts metadata above the column header (readers then skip lines that
+    start with ``#``, e.g. pandas ``comment="#"``).
+
+    Examples
+    --------
+    >>> header_lines({"hic15": {"value": 1000.0}, "bric": {"value": 0.5}})
+    ['# injury.hic15.value = 1000.0', '# injury.bric.value = 0.5']
+    """
+    import json
+
+    return [f"# {prefix}.{k} = {json.dumps(v)}" for k, v in flatten(rep).items()]
+
+
 # --- drawing data for viewers ---------------------------------------------------------------
 
 def plot_data(rec: Any, rep: Mapping[str, Any] | None = None, cfc: Any = "standard") -> dict[str, Any]:
@@ -693,7 +708,7 @@ def plot_data(rec: Any, rep: Mapping[str, Any] | None = None, cfc: Any = "standa
     acc_b = _body_accel(rec)
     c = rep["filters"]["accel"].get("cfc")
     if c is not None:
-        acc_b, _ = _filter(acc_b, t, c, "acceleration")
+        acc_b, _ = _filter(acc_b, t, float(c), "acceleration")
     res = np.sqrt(np.einsum("ij,ij->i", acc_b, acc_b)) / STANDARD_GRAVITY
     windows = {}
     for key in ("hic15", "hic36"):
