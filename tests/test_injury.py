@@ -397,6 +397,10 @@ def test_flatten_and_plot_data(sled):
     assert {x["value"] for x in d["limits"]} == {700.0, 500.0, 1000.0}
     assert [m["name"] for m in d["peaks"]] == ["peak |a|", "peak |ω|", "peak |α|"]
     assert sum(d["bric"]["share"]) == pytest.approx(1.0, rel=1e-12)
+    md = sd.injury.numbers_markdown(rep)
+    assert f"| {rep['hic15']['value']:.1f} | 700 FMVSS 208 ✓, 500 FMVSS 202a ✓ |" in md
+    assert f"| {rep['bric']['value']:.3f} | 1 = critical |" in md
+    assert sd.injury.header_lines(rep)[0] == f"# injury.point = \"{rep['point']}\""
 
 
 # --- real head impacts (10 kHz, kinematic acceleration at the head CG) --------------------------

@@ -28,7 +28,7 @@ from .reconstruct import STANDARD_GRAVITY
 from .trial import InputError, check_finite, check_time
 
 __all__ = [
-    "HIC", "Clip", "hic", "clip3ms", "peaks", "bric", "bric_risk", "report", "flatten", "header_lines", "plot_data",
+    "HIC", "Clip", "hic", "clip3ms", "peaks", "bric", "bric_risk", "report", "flatten", "header_lines", "plot_data", "numbers_markdown",
     "HIC_LIMITS", "BRIC_CRITICAL", "BRIC_RISK", "DEFAULT_CFC",
 ]
 
@@ -726,3 +726,42 @@ def plot_data(rec: Any, rep: Mapping[str, Any] | None = None, cfc: Any = "standa
     ]
     return {"time": t, "resultant_g": res, "windows": windows, "limits": limits, "peaks": markers,
             "bric": {"value": rep["bric"]["value"], "share": rep["bric"]["share"], "risk": rep["bric"]["risk"]}}
+
+
+def numbers_markdown(rep: Mapping[str, Any]) -> str:
+    """The "injury" block of a viewer's numbers panel, as Markdown (a table and the filters).
+
+    Examples
+    --------
+    >>> import strapdown as sd
+    >>> sc = sd.scenarios.get("sled")
+    >>> md = numbers_markdown(sd.injury.report(sd.reconstruct(sc.trial, sc.initial)))
+    >>> md.splitlines()[0]
+    '**Injury** (body point; HIC on CFC 1000 acceleration, BrIC on CFC 60 ω)'
+    """
+    f = rep["filters"]
+
+    def cfc(ch: str) -> str:
+        c = f[ch].get("cfc")
+        return f"CFC {c:g}" if c is not None else "unfiltered"
+
+    rows = ["| metric | value | limit |", "|---|---:|---|"]
+    for key in ("hic15", "hic36"):
+        h = rep[key]
+        lim = ", ".join(f"{v:g} {std} {'✓' if h['within_limit'][std] else '✗'}" for std, v in h["limits"].items())
+        rows.append(f"| {key.upper()} ({h['t1_s']:.4f}–{h['t2_s']:.4f} s) | {h['value']:.1f} | {lim} |")
+    if rep.get("clip3ms"):
+        rows.append(f"| 3 ms clip | {rep['clip3ms']['value_g']:.1f} g | |")
+    b = rep["bric"]
+    share = " / ".join(f"{100 * x:.0f}%" for x in b["share"])
+    rows.append(f"| BrIC (x / y / z share {share}) | {b['value']:.3f} | 1 = critical |")
+    for basis in ("mps", "csdm"):
+        risk = ", ".join(f"{k} {100 * p:.0f}%" for k, p in b["risk"][basis].items())
+        rows.append(f"| risk ({basis.upper()}) | {risk} | |")
+    pk = rep["peaks"]
+    for q, name in (("acceleration", "peak \\|a\\|"), ("angular_velocity", "peak \\|ω\\|"),
+                    ("angular_acceleration", "peak \\|α\\|")):
+        r = pk[q]["inertial"]["resultant"]
+        rows.append(f"| {name} at {r['time_s']:.4f} s | {r['value']:.4g} {pk[q]['unit']} | |")
+    head = f"**Injury** (body point; HIC on {cfc('accel')} acceleration, BrIC on {cfc('gyro')} ω)"
+    return "\n".join([head, "", *rows])
