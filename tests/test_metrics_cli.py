@@ -86,8 +86,25 @@ def test_bad_options_are_one_line_and_exit_2(tmp_path, capsys):
     assert "needs a sampling rate above 4167 Hz, the trial has 100 Hz" in capsys.readouterr().err
     assert main(["metrics", "sled", "--location", "11HEAD0000H3"]) == 2
     assert "--location picks a transducer of an ISO-MME test" in capsys.readouterr().err
-    assert main(["metrics", "sled", "-o", str(tmp_path / "x.csv")]) == 2
-    assert "metrics writes .mcap" in capsys.readouterr().err
+    assert main(["metrics", "sled", "-o", str(tmp_path / "x.txt")]) == 2
+    assert "x.txt: unknown output type '.txt' (expected .csv or .mcap)" in capsys.readouterr().err
+
+
+def test_csv_output_carries_the_report_in_comment_lines_and_reads_back(tmp_path, capsys):
+    out = tmp_path / "sled.csv"
+    rep = _json(capsys, ["metrics", "sled", "--json", "-o", str(out)])
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("time [s],acc_x [m/s^2]")
+    meta = [ln for ln in lines[1:] if ln.startswith("#")]
+    assert meta == lines[1 : 1 + len(meta)]  # right below the column names
+    got = {}
+    for ln in meta:
+        key, _, value = ln[2:].partition(" = ")
+        got[key] = json.loads(value)
+    assert got == {f"injury.{k}": v for k, v in sd.injury.flatten(rep).items()}
+    back = sd.read(out)  # the reader skips the comment lines
+    sc = sd.scenarios.get("sled")
+    assert back.trial.n == 3001 and np.array_equal(back.trial.accel, sc.trial.accel)
 
 
 def test_console_script_reports_errors_without_a_traceback(tmp_path):
@@ -98,3 +115,14 @@ def test_console_script_reports_errors_without_a_traceback(tmp_path):
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert "bad.csv: column 'acc_y' has NaN at line 3 (sample 1)" in r.stderr
+
+
+def test_csv_header_metadata_must_be_comment_lines(tmp_path):
+    from strapdown.io.csv import write_csv
+
+    sc = sd.scenarios.get("tumble")
+    with pytest.raises(sd.InputError, match="each entry must be one line starting with '#'"):
+        write_csv(tmp_path / "x.csv", sc.trial, header_metadata=["injury.hic15.value = 1"])
+    with pytest.raises(sd.InputError, match="one line"):
+        write_csv(tmp_path / "x.csv", sc.trial, header_metadata=["# a\n# b"])
+    assert not (tmp_path / "x.csv").exists()

@@ -110,16 +110,18 @@ def run(args: argparse.Namespace) -> int:
         print(format_report(rep))
     if args.output:
         out = Path(args.output)
-        if out.suffix.lower() != ".mcap":
-            raise InputError(
-                f"{out}: metrics writes .mcap (the injury values go into its metadata record 'injury'); "
-                "for the numbers alone use --json"
-            )
-        keep = ("source", "scenario", "params", "description")
-        meta = {k: loaded.meta[k] for k in keep if k in loaded.meta}
-        meta["injury"] = rep
-        write(out, rec.trial, rec, initial=rec.initial, truth=loaded.truth, euler_seq=args.euler_seq, meta=meta,
-              progress=progress_factory(rec.n, args.quiet or args.json))
+        progress = progress_factory(rec.n, args.quiet or args.json)
+        if out.suffix.lower() == ".mcap":
+            keep = ("source", "scenario", "params", "description")
+            meta = {k: loaded.meta[k] for k in keep if k in loaded.meta}
+            meta["injury"] = rep
+            write(out, rec.trial, rec, initial=rec.initial, truth=loaded.truth, euler_seq=args.euler_seq, meta=meta,
+                  progress=progress)
+        elif out.suffix.lower() == ".csv":
+            write(out, rec.trial, rec, euler_seq=args.euler_seq, progress=progress,
+                  header_metadata=injury.header_lines(rep))
+        else:
+            raise InputError(f"{out}: unknown output type '{out.suffix}' (expected .csv or .mcap)")
         if not (args.quiet or args.json):
             print(f"wrote      {out}")
     return 0
@@ -136,8 +138,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("input", metavar="IN", help="CSV or MCAP file, or a scenario name (e.g. sled)")
     p.add_argument("--json", action="store_true", help="print the whole report as JSON")
-    p.add_argument("-o", "--output", metavar="OUT.mcap",
-                   help="write raw + derived channels and the report (metadata record 'injury') to an MCAP file")
+    p.add_argument("-o", "--output", metavar="OUT",
+                   help="write raw + derived channels and the report: .mcap (metadata record 'injury') or .csv "
+                   "('# injury.<key> = <json>' lines below the column names)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     add_input_options(p)
     # Other commands' option groups may grow these; never register an option twice.

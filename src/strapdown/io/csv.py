@@ -287,13 +287,19 @@ def output_columns(trial: Trial, rec: Any = None, euler_seq: str = "ZYX") -> lis
 
 
 def write_csv(
-    path: str | Path, trial: Trial, rec: Any = None, *, euler_seq: str = "ZYX", progress: Any = None, **_: Any
+    path: str | Path, trial: Trial, rec: Any = None, *, euler_seq: str = "ZYX", progress: Any = None,
+    header_metadata: Iterable[str] | None = None, **_: Any
 ) -> Path:
     """Write raw and derived columns to CSV (17 significant digits: float64 round-trips).
 
     Written to ``<path>.tmp`` and renamed at the end, so an error never leaves a
-    half-written file.
+    half-written file.  ``header_metadata``: comment lines (each starting with ``#``)
+    written right below the column names, e.g. ``strapdown.injury.header_lines(report)``;
+    :func:`read_csv` (numpy) and pandas (``comment="#"``) skip them.
     """
+    comments = [str(c) for c in (header_metadata or ())]
+    if any(not c.startswith("#") or "\n" in c or "\r" in c for c in comments):
+        raise InputError("header_metadata: each entry must be one line starting with '#'")
     path = Path(path)
     cols = output_columns(trial, rec, euler_seq)
     header = ",".join(name for name, _ in cols)
@@ -303,6 +309,7 @@ def write_csv(
     try:
         with open(tmp, "w", newline="") as fh:
             fh.write(header + "\n")
+            fh.writelines(c + "\n" for c in comments)
             starts = range(0, data.shape[0], chunk)
             if progress is not None:
                 starts = progress(starts, total=len(starts), desc=f"write {path.name}", unit="chunk")
