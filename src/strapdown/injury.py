@@ -177,7 +177,7 @@ def hic(time: Any, accel: Any, window: float = 0.015) -> HIC:
     their bound until the next bound falls below the best value found.  On a uniform grid the
     bound is tight, so one or two lags are evaluated in full; on an irregular grid the per-lag
     minimum of T is used instead of m·min Δt.  Cost: O(N·M) subtractions for M samples per
-    window (1M samples at 10 kHz, 36 ms: about 0.4 s here).
+    window (1M samples at 10 kHz, 36 ms: 0.5–0.8 s on a shared 2-core machine).
 
     Examples
     --------
