@@ -579,12 +579,14 @@ def file_meta(trial: Trial, rec: Any = None, initial: InitialState | None = None
 
 def write_csv(
     path: str | Path, trial: Trial, rec: Any = None, *, euler_seq: str = "ZYX", progress: Any = None,
-    initial: InitialState | None = None, **_: Any
+    initial: InitialState | None = None, metadata: dict[str, Any] | None = None, **_: Any
 ) -> Path:
     """Write raw and derived columns to CSV through ``pyarrow.csv`` (float64 round-trips exactly).
 
     Beside it, ``<path>.json`` (:func:`sidecar_path`) holds the initial state and
-    settings (see :func:`file_meta`).  Both go through
+    settings (see :func:`file_meta`), plus any ``metadata`` records given (e.g.
+    ``{"injury": strapdown.injury.report(rec)}``; keys must not clash with the
+    sidecar's own).  Both go through
     :func:`strapdown.io.atomic.atomic_output`, so an error never leaves a
     half-written file, and a missing folder is reported before any work.
 
@@ -609,6 +611,10 @@ def write_csv(
     names = [name for name, _ in cols]
     meta = file_meta(trial, rec, initial, euler_seq)
     meta.update(columns=names, rows=n)
+    for key, value in (metadata or {}).items():
+        if key in meta:
+            raise InputError(f"{path}: metadata key '{key}' is reserved for the sidecar's own content")
+        meta[key] = _jsonable(value)
     opts = pcsv.WriteOptions(include_header=False, quoting_style="needed", batch_size=8192)
     if progress is not None:
         progress = progress(range(1), total=1, desc=f"write {path.name}", unit="file")
