@@ -115,6 +115,6 @@ def test_csv_metadata_may_not_replace_the_sidecars_own_records(tmp_path):
     from strapdown.io.csv import write_csv
 
     sc = sd.scenarios.get("tumble")
-    with pytest.raises(sd.InputError, match="metadata key 'initial' is reserved"):
-        write_csv(tmp_path / "x.csv", sc.trial, metadata={"initial": {}})
+    with pytest.raises(sd.InputError, match="metadata key 'trial' is reserved"):
+        write_csv(tmp_path / "x.csv", sc.trial, metadata={"trial": {}})
     assert not (tmp_path / "x.csv").exists()
