@@ -68,8 +68,10 @@ def test_info_json_has_every_topic_and_metadata_record(recording, capsys):
 def test_info_says_a_file_is_truncated(recording, capsys):
     data = recording.read_bytes()
     recording.write_bytes(data[: len(data) - 200])
-    assert main(["info", str(recording)]) == 0
-    assert "TRUNCATED:" in capsys.readouterr().out
+    assert main(["info", str(recording)]) == 2  # listed, then one error line
+    out, err = capsys.readouterr()
+    assert "TRUNCATED:" in out and "/imu " in out
+    assert err.count("\n") == 1 and f"{recording}: truncated: file ends at byte" in err
 
 
 def test_info_describes_a_csv(tmp_path, capsys):

@@ -180,7 +180,7 @@ def test_chunk_crc_mismatch(tmp_path, written):
     data[at] ^= 0xFF
     p.write_bytes(bytes(data))
     with pytest.raises(InputError, match=r"ours\.mcap: CRC mismatch in the chunk at byte \d+ \(stored [0-9a-f]{8}, "
-                       r"computed [0-9a-f]{8}\) \(after \d+ complete messages\)"):
+                       r"computed [0-9a-f]{8}\); no messages recovered"):
         read_mcap(p)
 
 

@@ -64,6 +64,8 @@ def format_text(d: dict[str, Any]) -> str:
         lines.append(f"profile {d.get('profile')!r}, written by {d.get('library')!r}")
         if d.get("truncated"):
             lines.append(f"TRUNCATED: {d['truncated']}")
+        if d.get("corrupt"):
+            lines.append(f"CORRUPT: {d['corrupt']}")
         width = max([len(t) for t in d["topics"]] + [5])
         lines.append(f"{'topic':<{width}}  {'type':<34} {'count':>8}  timing")
         for name, t in d["topics"].items():
@@ -92,7 +94,12 @@ def run(args: argparse.Namespace) -> int:
     opts: dict[str, Any] = {"progress": False if args.json else "auto"}
     opts.update({k: v for k, v in read_options(args, args.file).items() if k == "units"})
     d = describe(args.file, **opts)
-    print(json.dumps(d, indent=2, default=str) if args.json else format_text(d))
+    print(json.dumps(d, indent=2, default=str) if args.json else format_text(d), flush=True)
+    if d.get("error"):
+        # What could be read is listed above; the damage is still an error (exit 2, one line).
+        from ..io.mcap import CorruptError
+
+        raise CorruptError(d["error"])
     return 0
 
 

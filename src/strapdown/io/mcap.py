@@ -22,9 +22,9 @@ Times on a ``k / rate`` grid (every scenario) need no such topic.
 
 from __future__ import annotations
 
-from .mcap_common import CHUNK_BYTES, FORMAT_VERSION, TRUTH_KEYS, TruncatedError, _plain
+from .mcap_common import CHUNK_BYTES, FORMAT_VERSION, TRUTH_KEYS, CorruptError, TruncatedError, _plain
 from .mcap_read import info_mcap, read_mcap
 from .mcap_write import PATH_MAX_POSES, write_mcap
 
-__all__ = ["write_mcap", "read_mcap", "info_mcap", "TruncatedError", "FORMAT_VERSION", "PATH_MAX_POSES",
+__all__ = ["write_mcap", "read_mcap", "info_mcap", "CorruptError", "TruncatedError", "FORMAT_VERSION", "PATH_MAX_POSES",
            "CHUNK_BYTES", "TRUTH_KEYS"]

@@ -11,7 +11,7 @@ import numpy as np
 from ..trial import InputError
 from . import Loaded
 
-__all__ = ["FORMAT_VERSION", "CHUNK_BYTES", "TruncatedError", "DERIVED_KEYS", "TRUTH_KEYS"]
+__all__ = ["FORMAT_VERSION", "CHUNK_BYTES", "CorruptError", "TruncatedError", "DERIVED_KEYS", "TRUTH_KEYS"]
 
 FORMAT_VERSION = 1
 #: Uncompressed bytes per chunk (≈ 10,000 samples of a full reconstruction).  Per-chunk numpy
@@ -34,12 +34,19 @@ TRUTH_KEYS = ("position", "velocity", "acceleration", "quaternion", "angular_vel
               "angular_acceleration_body")
 
 
-class TruncatedError(InputError):
-    """The file ends early; ``partial`` holds what was recovered (a :class:`Loaded`, or None)."""
+class CorruptError(InputError):
+    """The file is damaged; ``partial`` holds what was read before the damage (a :class:`Loaded`, or None).
+
+    The message is one line naming the file, the record and its byte offset.
+    """
 
     def __init__(self, message: str, partial: Loaded | None = None):
         super().__init__(message)
         self.partial = partial
+
+
+class TruncatedError(CorruptError):
+    """The file ends early; ``partial`` holds what was recovered (a :class:`Loaded`, or None)."""
 
 
 def _progress(progress: bool | str, n: int, total: int, desc: str, unit: str = "B"):

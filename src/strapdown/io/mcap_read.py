@@ -18,7 +18,7 @@ from numpy.lib.stride_tricks import as_strided
 from .. import quaternion as quat
 from ..trial import InitialState, InputError, Trial
 from . import Loaded, cdr
-from .mcap_common import TruncatedError, _progress
+from .mcap_common import CorruptError, TruncatedError, _progress
 from .mcapfile import MESSAGE_HEAD, CorruptFile, Truncated, at, message_counts, scan
 from .timing import timing
 from .topics import BY_NAME
@@ -184,6 +184,7 @@ class _Scan:
         self.stopped: CorruptFile | None = None
         self.expected: dict[int, int] = {}
         self.log_times: dict[int, list[np.ndarray]] | None = None  # per channel, when collect_log_times()
+        self.lenient = False  # a message that does not decode disables its topic instead of failing
 
     def channel(self, c) -> None:
         self.channels[c.id] = c
@@ -222,7 +223,7 @@ class _Scan:
                                 self.log_times.setdefault(ch, []).append(at(item.buf, offs, 15, "<u8").astype(np.int64))
                             d = self.decoded.get(ch)
                             if decode and d is not None and d.unsupported is None:
-                                _decode(d, item.buf, offs, str(self.path))
+                                self.decode(d, item.buf, offs)
                     elif kind == "message":
                         ch, data = item
                         self.counts[ch] = self.counts.get(ch, 0) + 1
@@ -230,13 +231,28 @@ class _Scan:
                             self.log_times.setdefault(ch, []).append(np.frombuffer(data, "<u8", 1, 15).astype(np.int64))
                         d = self.decoded.get(ch)
                         if decode and d is not None and d.unsupported is None:
-                            _decode(d, np.frombuffer(data, np.uint8), np.array([0]), str(self.path))
-            except Truncated as exc:
+                            self.decode(d, np.frombuffer(data, np.uint8), np.array([0]))
+            except CorruptFile as exc:  # truncated or damaged: keep what was read before it
                 self.stopped = exc
-            except CorruptFile as exc:
-                raise InputError(f"{self.path}: {exc.reason} (after {sum(self.counts.values())} complete "
-                                 "messages)") from None
         return self
+
+    def decode(self, d: _Decoded, buf: np.ndarray, offs: np.ndarray) -> None:
+        try:
+            _decode(d, buf, offs, str(self.path))
+        except InputError as exc:
+            if not self.lenient:
+                raise
+            # ``info``: one unreadable message costs its topic's decoding, not the listing.
+            d.unsupported = f"unreadable: {exc}"
+
+    def problem(self) -> str:
+        """The damage, as ``"truncated: …"`` or the reason (one line, with the record and byte offset)."""
+        assert self.stopped is not None
+        return f"truncated: {self.stopped.reason}" if isinstance(self.stopped, Truncated) else self.stopped.reason
+
+    def error(self, message: str, partial: Loaded | None = None) -> CorruptError:
+        cls = TruncatedError if isinstance(self.stopped, Truncated) else CorruptError
+        return cls(message, partial=partial)
 
     def topics(self) -> dict[str, dict[str, Any]]:
         out = {}
@@ -336,27 +352,32 @@ def read_mcap(
     InputError
         Not an MCAP file, CRC mismatch, no/several IMU topics, unsupported schema,
         NaN fields, stamps that are duplicate or go backwards.
+    CorruptError
+        A damaged record (CRC mismatch, malformed record, impossible length): one line
+        naming the file, the record and its byte offset; ``.partial`` has the trial read
+        before the damage (or None).
     TruncatedError
-        The file ends early; ``.partial`` has the messages recovered before that.
+        The file ends early (a :class:`CorruptError`); ``.partial`` has the messages
+        recovered before that.
     """
     path = Path(path)
     where = str(path)
     if stamps not in ("header", "log"):
         raise InputError(f"stamps must be 'header' or 'log', got {stamps!r}")
     sc = _Scan(path).run(progress)
-    if sc.stopped is not None and not sc.counts:
-        raise TruncatedError(f"{where}: truncated: {sc.stopped.reason}; no messages recovered")
+    if sc.stopped is not None and not any(sc.counts.values()):
+        raise sc.error(f"{where}: {sc.problem()}; no messages recovered")
     try:
         loaded = _assemble(sc, topic, stamps, sort, dedupe)
     except InputError as exc:
         if sc.stopped is None:
             raise
-        raise TruncatedError(f"{where}: truncated: {sc.stopped.reason}; recovered "
-                             f"{sum(sc.counts.values())} messages, not enough for a trial ({exc})") from None
+        raise sc.error(f"{where}: {sc.problem()}; recovered {sum(sc.counts.values())} messages, "
+                       f"not enough for a trial ({exc})") from None
     if sc.stopped is not None:
         d = loaded.meta["file"]["topic"]
-        raise TruncatedError(
-            f"{where}: truncated: {sc.stopped.reason}; recovered {sum(sc.counts.values())} complete messages "
+        raise sc.error(
+            f"{where}: {sc.problem()}; recovered {sum(sc.counts.values())} complete messages "
             f"({loaded.trial.n} on '{d}', up to t = {loaded.trial.time[-1]:.9g} s); "
             "the exception's .partial holds them", partial=loaded)
     return loaded
@@ -488,6 +509,7 @@ def info_mcap(path: str | Path, progress: bool | str = "auto") -> dict[str, Any]
     path = Path(path)
     sc = _Scan(path)
     sc.log_times = {}
+    sc.lenient = True
     sc.run(progress)
     topics = sc.topics()
     for cid, c in sc.channels.items():
@@ -503,5 +525,7 @@ def info_mcap(path: str | Path, progress: bool | str = "auto") -> dict[str, Any]
     out = {"path": str(path), "format": "mcap", "profile": getattr(sc.header, "profile", None),
            "library": getattr(sc.header, "library", None), "topics": topics, "metadata": sc.meta_records()}
     if sc.stopped is not None:
-        out["truncated"] = f"{sc.stopped.reason}; {sum(sc.counts.values())} complete messages before it"
+        key = "truncated" if isinstance(sc.stopped, Truncated) else "corrupt"
+        out[key] = f"{sc.stopped.reason}; {sum(sc.counts.values())} complete messages before it"
+        out["error"] = f"{path}: {sc.problem()}; listed the {sum(sc.counts.values())} complete messages before it"
     return out

@@ -31,6 +31,7 @@ from typing import IO, Iterator
 import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
@@ -256,6 +257,22 @@ class Truncated(CorruptFile):
     """The file ends inside a record (or before its footer)."""
 
 
+#: What parsing malformed bytes can raise (from struct, numpy, UTF-8 decoding, the mcap record
+#: classes, zstd and lz4).  Each becomes a :class:`CorruptFile` naming the record and its offset;
+#: anything else is a bug and propagates.
+_MALFORMED = (struct.error, ValueError, EOFError, IndexError, KeyError, OverflowError, MemoryError, McapError,
+              zstandard.ZstdError, RuntimeError)
+
+
+def _record_name(op: int) -> str:
+    return Opcode(op).name if op in Opcode._value2member_map_ else f"opcode 0x{op:02x}"
+
+
+def _malformed(what: str, offset: int, exc: BaseException) -> CorruptFile:
+    detail = " ".join(str(exc).split()) or type(exc).__name__  # one line, whatever the library said
+    return CorruptFile(f"malformed {what} record at byte {offset} ({type(exc).__name__}: {detail})", offset)
+
+
 @dataclass
 class ChunkData:
     """One decompressed chunk and where its messages are.
@@ -388,6 +405,15 @@ def scan(stream: IO[bytes], size: int) -> Iterator[tuple[str, object]]:
 
 def _unpack_chunk(pos: int, body: bytes, index: dict[int, np.ndarray]) -> ChunkData:
     """Decompress, CRC-check and index one Chunk record body (runs on the prefetch thread)."""
+    try:
+        return _unpack_chunk_body(pos, body, index)
+    except CorruptFile:
+        raise
+    except _MALFORMED as exc:
+        raise _malformed("CHUNK", pos, exc) from None
+
+
+def _unpack_chunk_body(pos: int, body: bytes, index: dict[int, np.ndarray]) -> ChunkData:
     t0, t1, usize, ucrc, clen = struct.unpack_from("<QQQII", body, 0)
     comp = body[32:32 + clen].decode()
     (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
@@ -410,6 +436,7 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
     # decompressed on the prefetch thread while the caller decodes the one before it.
     pending: tuple[int, bytes, dict[int, np.ndarray]] | None = None
     queue: deque = deque()
+    complete: bool | None = None  # does the file end with the closing magic (checked when needed)
 
     def submit():
         queue.append(pool.submit(_unpack_chunk, *pending))
@@ -430,7 +457,17 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
             if pending:
                 submit()
             yield from drain(0)
-            what = Opcode(op).name if op in Opcode._value2member_map_ else f"opcode {op}"
+            what = _record_name(op)
+            if complete is None:
+                here = stream.tell()
+                stream.seek(max(size - 8, 0))
+                complete = size >= 16 and stream.read(8) == MAGIC
+                stream.seek(here)
+            if complete:
+                # The file still ends with the closing magic, so it was not cut short: a length
+                # field (this one, or the previous record's) is wrong.
+                raise CorruptFile(f"{what} record at byte {pos} claims {length} bytes, more than the "
+                                  f"{size - pos - 9} left in the file (a corrupt length field)", pos)
             raise Truncated(f"file ends inside a {what} record that starts at byte {pos} "
                             f"({length} bytes long, {size - pos - 9} present)", pos)
         body = stream.read(length)
@@ -440,6 +477,8 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
         if op != Opcode.CHUNK and op != Opcode.MESSAGE_INDEX:
             yield from drain(0)  # keep records in file order
         if op == Opcode.DATA_END:
+            if len(body) < 4:
+                raise CorruptFile(f"malformed DATA_END record at byte {pos} ({len(body)} bytes, needs 4)", pos)
             (stored,) = struct.unpack_from("<I", body, 0)
             if stored and stored != crc:
                 raise CorruptFile(f"data section CRC mismatch (stored {stored:08x}, computed {crc:08x})", pos)
@@ -448,28 +487,45 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
                 raise Truncated(f"file ends at byte {size} inside its summary, before the closing magic", size)
             return
         crc = zlib.crc32(body, zlib.crc32(hdr, crc))
-        rs = lambda: ReadDataStream(io.BytesIO(body))  # noqa: E731
-        if op == Opcode.HEADER:
-            yield "header", Header.read(rs())
-        elif op == Opcode.SCHEMA:
-            yield "schema", Schema.read(rs())
-        elif op == Opcode.CHANNEL:
-            yield "channel", Channel.read(rs())
-        elif op == Opcode.METADATA:
-            yield "metadata", Metadata.read(rs())
-        elif op == Opcode.MESSAGE:
-            (ch,) = struct.unpack_from("<H", body, 0)
-            yield "message", (ch, hdr + body)
+        try:
+            item = _parse_top(op, hdr, body, pending)
+        except _MALFORMED as exc:
+            raise _malformed(_record_name(op), pos, exc) from None
+        if item is not None:
+            yield item
         elif op == Opcode.CHUNK:
             yield from drain(1)
             pending = (pos, body, {})
-        elif op == Opcode.MESSAGE_INDEX and pending:
-            ch, rlen = struct.unpack_from("<HI", body, 0)
-            pairs = np.frombuffer(body, dtype="<u8", count=rlen // 8, offset=6).reshape(-1, 2)
-            pending[2][ch] = pairs[:, 1].astype(np.int64)
         elif op == Opcode.FOOTER:
             return
         pos += 9 + length
+
+
+def _parse_top(op: int, hdr: bytes, body: bytes, pending) -> tuple[str, object] | None:
+    """One top-level record (not a chunk): ``(kind, item)`` to yield, or None.
+
+    A Message Index is stored into the pending chunk's index.
+    """
+    rs = lambda: ReadDataStream(io.BytesIO(body))  # noqa: E731
+    if op == Opcode.HEADER:
+        return "header", Header.read(rs())
+    if op == Opcode.SCHEMA:
+        return "schema", Schema.read(rs())
+    if op == Opcode.CHANNEL:
+        return "channel", Channel.read(rs())
+    if op == Opcode.METADATA:
+        return "metadata", Metadata.read(rs())
+    if op == Opcode.MESSAGE:
+        (ch,) = struct.unpack_from("<H", body, 0)
+        return "message", (ch, hdr + body)
+    if op == Opcode.MESSAGE_INDEX and pending:
+        ch, rlen = struct.unpack_from("<HI", body, 0)
+        if rlen % 16 or 6 + rlen > len(body):
+            raise ValueError(f"message index of channel {ch} says {rlen} bytes of entries, the record holds "
+                             f"{len(body) - 6}")
+        pairs = np.frombuffer(body, dtype="<u8", count=rlen // 8, offset=6).reshape(-1, 2)
+        pending[2][ch] = pairs[:, 1].astype(np.int64)
+    return None
 
 
 def message_counts(stream: IO[bytes], size: int) -> dict[int, int]:
