@@ -54,6 +54,20 @@ def _umask() -> int:
     return mask
 
 
+def _fsync_folder(folder: Path) -> None:
+    """Make the rename durable; some file systems cannot open a folder for this, which is harmless."""
+    try:
+        fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # e.g. EINVAL on file systems without folder fsync: the rename itself is still atomic
+    finally:
+        os.close(fd)
+
+
 def check_output_path(path: str | Path) -> Path:
     """Fail early, before any work, if ``path`` cannot be written.
 
@@ -114,9 +128,14 @@ def atomic_output(path: str | Path, mode: str = "wb") -> Iterator[tuple[Path, ob
         fh = os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": ""} if "b" not in mode else {}))
         with fh:
             yield Path(tmp), fh
+            # On disk before the rename, so a crash right after it cannot leave an empty or
+            # partly written file under the final name (fsync covers writes made by name, too).
+            fh.flush()
+            os.fsync(fh.fileno())
         os.chmod(tmp, old_mode if old_mode is not None else 0o666 & ~_umask())
         os.replace(tmp, path)
         ok = True
+        _fsync_folder(folder)
     finally:
         with _LOCK:
             _LIVE.discard(tmp)

@@ -7,7 +7,6 @@ message layouts); rows are filled column by column from the numpy arrays.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -17,6 +16,7 @@ from numpy.lib.recfunctions import structured_to_unstructured
 from .. import quaternion as quat
 from ..trial import InitialState, InputError, Trial
 from . import cdr
+from .atomic import atomic_output, check_output_path
 from .mcap_common import (CHUNK_BYTES, CONVENIENCE_KEYS, DERIVED_KEYS, FORMAT_VERSION, RESERVED_RECORDS, TRUTH_KEYS,
                           UNITS, _json, _plain, _progress)
 from .mcapfile import ChunkWriter, record_dtype, rows_dtype
@@ -137,18 +137,25 @@ def _path_message(cols: Mapping[str, np.ndarray], ns: np.ndarray) -> tuple[bytes
     n = ns.shape[0]
     pick = np.unique(np.round(np.linspace(0, n - 1, min(n, PATH_MAX_POSES))).astype(np.int64))
     m = pick.shape[0]
-    dt = cdr.layout("nav_msgs/msg/Path", {"header.frame_id": "world", "poses.0.header.frame_id": "world"},
-                    {"poses": m})
+    # Every pose's frame_id fixes its string length (a long path is laid out from element 0 alone).
+    frames = {"header.frame_id": "world", **{f"poses.{j}.header.frame_id": "world" for j in range(min(m, 9))}}
+    dt = cdr.layout("nav_msgs/msg/Path", frames, {"poses": m})
     msg = cdr.template(dt, {"header.frame_id": "world"}, {"poses": m})
     msg["header.stamp.sec"], msg["header.stamp.nanosec"] = divmod(int(ns[0]), 1_000_000_000)
-    poses = msg["poses"]
-    poses["header.stamp.sec"], poses["header.stamp.nanosec"] = np.divmod(ns[pick], 1_000_000_000)
-    poses["header.frame_id#len"] = 6
-    poses["header.frame_id"] = b"world"
+    values = {"header.frame_id#len": np.full(m, 6), "header.frame_id": np.full(m, b"world")}
+    values["header.stamp.sec"], values["header.stamp.nanosec"] = np.divmod(ns[pick], 1_000_000_000)
     for i, c in enumerate("xyz"):
-        poses[f"pose.position.{c}"] = cols["position"][pick, i]
+        values[f"pose.position.{c}"] = cols["position"][pick, i]
     for i, c in enumerate("xyzw"):
-        poses[f"pose.orientation.{c}"] = cols["quaternion_xyzw"][pick, i]
+        values[f"pose.orientation.{c}"] = cols["quaternion_xyzw"][pick, i]
+    if "poses" in dt.names:  # a long path is one (m,) subarray (see cdr.layout)
+        poses = msg["poses"]
+        for k, v in values.items():
+            poses[k] = v
+    else:  # up to 8 poses are laid out field by field: poses.0.header.stamp.sec, …
+        for j in range(m):
+            for k, v in values.items():
+                msg[f"poses.{j}.{k}"] = v[j]
     return msg.tobytes(), int(ns[0])
 
 
@@ -221,7 +228,9 @@ def write_mcap(
     Parameters
     ----------
     path : str or Path
-        Output file; written to a temporary file beside it and renamed at the end.
+        Output file; written through :func:`strapdown.io.atomic.atomic_output` (a fresh
+        temporary file beside it, renamed over it when complete: a planted symlink is never
+        followed, an interrupted write leaves the previous file as it was).
     trial : Trial
         Raw channels (N samples) → ``/imu`` (+ ``/imu/angular_acceleration``, ``/imu/mag``).
     rec : Reconstruction or mapping, optional
@@ -251,7 +260,7 @@ def write_mcap(
     """
     from .. import __version__
 
-    path = Path(path)
+    path = check_output_path(path)  # before any work
     if initial is None:
         initial = getattr(rec, "initial", None) if rec is not None and not isinstance(rec, Mapping) else None
         initial = initial if initial is not None else InitialState()
@@ -274,44 +283,38 @@ def write_mcap(
             frame = f"euler_{euler_seq}" if topic.frame == "euler" else topic.frame
             chans.append(_Channel(topic, frame, cols, [], no_gyro=trial.gyro is None))
 
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            w = ChunkWriter(f)
-            try:
-                w.start("ros2", f"strapdown {__version__}")
-                schema_ids: dict[str, int] = {}
-                types = [c.topic.type for c in chans] + (["nav_msgs/msg/Path"] if rec is not None else [])
-                for t in dict.fromkeys(types):
-                    schema_ids[t] = w.add_schema(t, "ros2msg", cdr.msg_text(t).encode())
-                ids = []
-                for c in chans:
-                    ids.append(w.add_channel(c.topic.name, schema_ids[c.topic.type], "cdr", {
-                        "frame_id": c.strings.get("header.frame_id", ""), "units": c.topic.units,
-                        "description": c.topic.description}))
-                path_id = None
-                if rec is not None:
-                    t = BY_NAME["/body/path"]
-                    path_id = w.add_channel(t.name, schema_ids[t.type], "cdr", {
-                        "frame_id": "world", "units": t.units, "description": t.description})
-                for name, data in records.items():
-                    w.add_metadata(name, {k: _json(v) for k, v in data.items()})
-                if path_id is not None:
-                    data, t0 = _path_message(cols, ns)
-                    rd = record_dtype(np.dtype((np.void, len(data))))
-                    r = np.zeros((), rd)
-                    r["op"], r["len"], r["channel"] = 0x05, rd.itemsize - 9, path_id
-                    r["log_time"] = r["publish_time"] = t0
-                    r["data"] = np.void(data)
-                    w.add_chunk(r.tobytes(), {path_id: (np.array([t0], np.uint64), np.array([0], np.uint64))})
-                _write_rows(w, chans, ids, cols, ns, chunk_bytes, progress, trial.n)
-                w.finish()
-            finally:
-                w.close()
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as (_, f):
+        w = ChunkWriter(f)
+        try:
+            w.start("ros2", f"strapdown {__version__}")
+            schema_ids: dict[str, int] = {}
+            types = [c.topic.type for c in chans] + (["nav_msgs/msg/Path"] if rec is not None else [])
+            for t in dict.fromkeys(types):
+                schema_ids[t] = w.add_schema(t, "ros2msg", cdr.msg_text(t).encode())
+            ids = []
+            for c in chans:
+                ids.append(w.add_channel(c.topic.name, schema_ids[c.topic.type], "cdr", {
+                    "frame_id": c.strings.get("header.frame_id", ""), "units": c.topic.units,
+                    "description": c.topic.description}))
+            path_id = None
+            if rec is not None:
+                t = BY_NAME["/body/path"]
+                path_id = w.add_channel(t.name, schema_ids[t.type], "cdr", {
+                    "frame_id": "world", "units": t.units, "description": t.description})
+            for name, data in records.items():
+                w.add_metadata(name, {k: _json(v) for k, v in data.items()})
+            if path_id is not None:
+                data, t0 = _path_message(cols, ns)
+                rd = record_dtype(np.dtype((np.void, len(data))))
+                r = np.zeros((), rd)
+                r["op"], r["len"], r["channel"] = 0x05, rd.itemsize - 9, path_id
+                r["log_time"] = r["publish_time"] = t0
+                r["data"] = np.void(data)
+                w.add_chunk(r.tobytes(), {path_id: (np.array([t0], np.uint64), np.array([0], np.uint64))})
+            _write_rows(w, chans, ids, cols, ns, chunk_bytes, progress, trial.n)
+            w.finish()
+        finally:
+            w.close()
     return path
 
 
