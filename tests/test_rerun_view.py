@@ -12,6 +12,7 @@ import rerun as rr
 import strapdown as sd
 from strapdown import quaternion as quat
 from strapdown.viz import rerun_view as rv
+from strapdown.viz import rerun_log, rerun_plots
 from conftest import rerun_binary, require
 
 SEQ = "ZYX"
@@ -66,7 +67,9 @@ def test_world_is_right_handed_z_up(saved):
 
 def test_every_per_sample_entity_has_one_row_per_sample(saved, tumble):
     n = tumble[0].trial.n
-    temporal = {k: v for k, v in saved[1].items() if "(static)" not in k and k != "/__properties"}
+    # Beyond-range markers are sparse on purpose: one row per marked sample (tested below).
+    temporal = {k: v for k, v in saved[1].items()
+                if "(static)" not in k and k != "/__properties" and not k.endswith(rerun_log.BEYOND)}
     assert temporal
     for entity, cols in temporal.items():
         assert len(cols["sample"]) == n, entity
@@ -76,6 +79,9 @@ def test_both_timelines_on_every_per_sample_entity(saved, tumble):
     t_ns = np.round(tumble[0].trial.time * 1e9).astype(np.int64)
     for entity, cols in saved[1].items():
         if "(static)" in entity or "sample" not in cols:
+            continue
+        if entity.endswith(rerun_log.BEYOND):  # sparse: both timelines at the marked samples
+            np.testing.assert_array_equal(cols["time"], t_ns[cols["sample"]], err_msg=entity)
             continue
         np.testing.assert_array_equal(cols["sample"], np.arange(len(t_ns)), err_msg=entity)
         np.testing.assert_array_equal(cols["time"], t_ns, err_msg=entity)
@@ -166,9 +172,14 @@ def test_euler_angles_rates_and_accelerations_are_logged(saved, tumble):
         np.testing.assert_array_equal(saved[1][_e(S[key].path)]["Scalars:scalars"], want, err_msg=key)
 
 
-def test_carried_quaternion_norm_is_logged(saved, tumble):
-    got = saved[1][_e(rv.series_table(SEQ)["quaternion_norm"].path)]["Scalars:scalars"][:, 0]
-    np.testing.assert_array_equal(got, tumble[1].quaternion_norm)
+def test_carried_quaternion_norm_is_logged_as_its_error_times_a_stated_power_of_ten(saved, tumble):
+    path = _e(rv.series_table(SEQ)["quaternion_norm"].path)
+    got = saved[1][path]["Scalars:scalars"][:, 0]
+    err = tumble[1].quaternion_norm - 1.0
+    k = -int(np.floor(np.log10(np.abs(err).max())))
+    np.testing.assert_array_equal(got, err * 10.0**k)
+    assert 1.0 <= np.abs(got).max() < 10.0  # readable ticks
+    assert saved[1][path + " (static)"]["SeriesLines:names"][0] == [f"(|q| − 1) × 1e{k} (1)"]
 
 
 def test_distance_to_singularity_for_both_paths(saved, tumble):
@@ -182,7 +193,7 @@ def test_distance_to_singularity_for_both_paths(saved, tumble):
 def test_every_series_is_named_with_a_unit(saved):
     for entity, cols in saved[1].items():
         if entity.startswith("/plots/") and entity.endswith("(static)"):
-            names = cols["SeriesLines:names"][0]
+            names = cols.get("SeriesLines:names", cols.get("SeriesPoints:names"))[0]
             assert names, entity
             for name in names:
                 assert re.search(r"\(([^()]+)\)$", name), f"{entity}: {name!r} has no unit"
@@ -191,7 +202,7 @@ def test_every_series_is_named_with_a_unit(saved):
 def test_series_names_match_component_count(saved):
     d = saved[1]
     for entity, cols in d.items():
-        if entity.startswith("/plots/") and "(static)" not in entity:
+        if entity.startswith("/plots/") and "(static)" not in entity and not entity.endswith(rerun_log.BEYOND):
             names = d[entity + " (static)"]["SeriesLines:names"][0]
             assert cols["Scalars:scalars"].shape[1] == len(names), entity
 
@@ -250,7 +261,7 @@ def test_mismatched_lengths_are_refused(tumble):
 
 def test_unwritable_output_path_is_a_clear_error(tumble, tmp_path):
     sc, rec, _ = tumble
-    with pytest.raises(OSError, match="does not exist"):
+    with pytest.raises(sd.InputError, match="does not exist"):
         rv.save_rrd(tmp_path / "missing" / "x.rrd", sc.trial, rec, euler=False)
 
 
@@ -299,3 +310,49 @@ def _listen_addresses(port: int) -> set[str]:
                 else:
                     found.add("::" if set(addr) == {"0"} else addr)
     return found
+
+
+def test_euler_rates_beyond_the_clip_range_are_marked_at_the_edge(saved, tumble):
+    rec = tumble[1]
+    rates = rec.euler_rate(SEQ)
+    far = rec.singularity_distance(SEQ) >= rerun_plots.NEAR_LOCK_RAD
+    limit = rerun_plots.CLIP_FACTOR * np.abs(rates[far]).max()
+    beyond = np.flatnonzero((np.abs(rates) > limit).any(axis=1))
+    assert beyond.size >= 1  # tumble's lock sample (10^10 rad/s) at least
+    m = saved[1][_e(rv.series_table(SEQ)["euler_rate"].path) + rerun_log.BEYOND]
+    np.testing.assert_array_equal(m["sample"], beyond)
+    worst = rates[beyond, np.argmax(np.abs(rates[beyond]), axis=1)]
+    np.testing.assert_allclose(m["Scalars:scalars"][:, 0], np.sign(worst) * limit, rtol=1e-15)
+    # ... while the series itself keeps every value as computed (nothing is altered).
+    np.testing.assert_array_equal(saved[1][_e(rv.series_table(SEQ)["euler_rate"].path)]["Scalars:scalars"], rates)
+
+
+def test_clip_limit_and_legend_corner_rules():
+    far = np.array([True, True, False, True])
+    assert rerun_plots.clip_limit(np.array([1.0, -2.0, 1e12, 0.5]), far) == 6.0
+    assert rerun_plots.clip_limit(np.array([1.0, -2.0, 5.9, 0.5]), far) is None  # within 3 × 2
+    assert rerun_plots.clip_limit(np.array([1.0, -2.0, np.nan, 0.5]), far) == 6.0  # non-finite is beyond
+    t = np.linspace(0.0, 1.0, 500)
+    assert rerun_plots.legend_corner(np.column_stack([t])) == "LeftTop"  # rising: top left is empty
+    assert rerun_plots.legend_corner(np.column_stack([1 - t])) == "RightTop"  # falling: top right is empty
+
+
+def test_truth_body_follows_the_true_pose_as_a_wireframe(saved, tumble):
+    sc = tumble[0]
+    d = saved[1]
+    np.testing.assert_array_equal(d[_e(rerun_log.TRUTH_BODY)]["Transform3D:translation"],
+                                  sc.truth.position.astype(np.float32))
+    np.testing.assert_array_equal(d[_e(rerun_log.TRUTH_FRAME)]["Transform3D:quaternion"],
+                                  quat.to_xyzw(quat.normalize(sc.truth.quaternion)).astype(np.float32))
+    strips = d[_e(rerun_log.TRUTH_WIRE) + " (static)"]["LineStrips3D:strips"][0]
+    # The sensor box is 4 boxes of 12 triangles: 12 edges each, the face diagonals left out.
+    assert len(strips) == 48
+
+
+def test_arrow_labels_sit_beside_the_body_not_on_the_arrows(saved):
+    d = saved[1]
+    assert "Arrows3D:labels" not in d[_e(rv.VELOCITY_ARROW) + " (static)"]
+    v = d[_e(rerun_log.VELOCITY_LABEL) + " (static)"]
+    a = d[_e(rerun_log.ACCEL_LABEL) + " (static)"]
+    assert v["Points3D:labels"][0][0].startswith("v arrow × ") and a["Points3D:labels"][0][0].startswith("a arrow × ")
+    assert v["Points3D:positions"][0][2] > 0 > a["Points3D:positions"][0][2]  # one above, one below
