@@ -58,3 +58,53 @@ def test_busy_port_is_refused_not_silently_changed(rrd):
 def test_free_port_is_bindable():
     p = free_port()
     assert not port_in_use(p)
+
+
+_PARENT = """
+import sys, time
+from strapdown.viz.rerun_web import RerunWebViewer
+v = RerunWebViewer(sys.argv[1]).start()
+print(v.proc.pid, v.web_port, v.grpc_port, flush=True)
+time.sleep(600)
+"""
+
+
+def test_viewer_child_exits_when_its_parent_is_killed(rrd, sandbox_home):
+    """kill -9 of strapdown (no cleanup runs) must not leave the viewer listening."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from conftest import wait_until
+
+    require(rerun_binary() is not None, "rerun CLI binary not found")
+    env = dict(os.environ, PYTHONPATH=str(Path(sd.__file__).resolve().parents[1]))
+    parent = subprocess.Popen([sys.executable, "-c", _PARENT, str(rrd)], stdout=subprocess.PIPE, text=True, env=env)
+    child = None
+    try:
+        child, web, grpc = map(int, parent.stdout.readline().split())
+        os.kill(child, 0)  # alive
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=10)
+
+        def gone() -> bool:
+            try:
+                os.kill(child, 0)
+            except ProcessLookupError:
+                return True
+            # A zombie (reparented, not yet reaped) has exited too.
+            stat = Path(f"/proc/{child}/stat").read_text()
+            return stat.rsplit(")", 1)[1].split()[0] == "Z"
+
+        wait_until(gone, timeout=20, what="the viewer child to exit after its parent was killed")
+        wait_until(lambda: not port_in_use(web) and not port_in_use(grpc), timeout=20, what="its ports to be free")
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        if child is not None:
+            try:
+                os.kill(child, signal.SIGKILL)  # only if the test failed: never leave it running
+            except ProcessLookupError:
+                pass

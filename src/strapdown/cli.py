@@ -25,19 +25,65 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit codes: bad input or output path; cannot serve or show; stdout closed early (128 + SIGPIPE).
+EXIT_INPUT, EXIT_SERVE, EXIT_PIPE = 2, 3, 141
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.strerror and not isinstance(exc, InputError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{where}{exc.strerror}"
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one subcommand; the only place where errors become one line on stderr and an exit code.
+
+    ``InputError`` and ``OSError`` (bad input, unreadable or unwritable files) → exit 2;
+    a viewer or server that cannot start (``ViewerError``) → exit 3; Ctrl-C → 130; stdout
+    closed by the reader (``strapdown info X | head -1``) → 141, silently.  numpy's
+    floating-point warnings are not printed: results are checked for non-finite values
+    where they matter, and a warning line would break the one-line error contract.
+    """
+    import warnings
+
+    import numpy as np
+
+    from .viz.rerun_web import ViewerError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_INPUT
     try:
-        return int(args.func(args) or 0)
-    except (InputError, FileNotFoundError, PermissionError, IsADirectoryError) as exc:
-        print(f"strapdown {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            code = int(args.func(args) or 0)
+            sys.stdout.flush()  # here, so a closed pipe is handled below, not at interpreter exit
+            return code
+    except (InputError, OSError) as exc:
+        if isinstance(exc, BrokenPipeError):
+            return _broken_pipe()
+        print(f"strapdown {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INPUT
+    except ViewerError as exc:
+        print(f"strapdown {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_SERVE
     except KeyboardInterrupt:
         return 130
+
+
+def _broken_pipe() -> int:
+    """The reader of stdout went away: stop quietly (no second error when Python flushes at exit)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a real file (captured): nothing to redirect
+        pass
+    return EXIT_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

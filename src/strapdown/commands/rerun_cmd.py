@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import argparse
 import signal
-import sys
 import tempfile
 import time
 import webbrowser
 from pathlib import Path
 
 from ..reconstruct import reconstruct
+from ..io.atomic import check_output_path
 from ..trial import InputError
 from .common import add_input_options, load_input, read_options
 from .reconstruct import add_engine_options, engine_kwargs
@@ -25,11 +25,6 @@ from .reconstruct import add_engine_options, engine_kwargs
 NAME = "strapdown rerun"
 EXIT_INPUT = 2  # bad input or output path (same code as the other subcommands)
 EXIT_SERVE = 3  # cannot serve or show: port busy, no browser, viewer failed
-
-
-def _error(msg: str, code: int) -> int:
-    print(f"{NAME}: error: {msg}", file=sys.stderr)
-    return code
 
 
 def _default_save(spec: str) -> Path:
@@ -73,24 +68,31 @@ def _browser_or_none() -> webbrowser.BaseBrowser | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Errors propagate: :func:`strapdown.cli.main` prints them as one line (bad input or
+    output path: exit 2; cannot serve or show, :class:`ViewerError`: exit 3)."""
     from ..viz import rerun_view as rv
-    from ..viz.rerun_web import RerunWebViewer, ViewerError, port_in_use
+    from ..viz.rerun_web import RerunWebViewer, ViewerError, check_port, free_port, port_in_use
 
-    # Fail fast on everything we can check before the (possibly long) reconstruction.
-    if args.serve and port_in_use(args.port):
-        return _error(f"gRPC port {args.port} on 127.0.0.1 is already in use; pick another with --port", EXIT_SERVE)
-    if args.web and args.web_port and port_in_use(args.web_port):
-        return _error(f"web viewer port {args.web_port} on 127.0.0.1 is already in use; pick another", EXIT_SERVE)
+    # Fail fast on everything we can check before the (possibly long) reconstruction; a
+    # malformed port is an error even where it would not be used.
+    for option, port in (("--port", args.port), ("--web-port", args.web_port)):
+        if not 0 <= port <= 65535:
+            raise InputError(f"{option} {port}: not a TCP port (0-65535; 0 picks a free one)")
+    if args.serve:
+        check_port(args.port, "gRPC", "--port")
+        if args.port == 0:  # rerun's sink would report port 0: choose the port, then print the real one
+            args.port = free_port()
+    if args.web and args.web_port:
+        check_port(args.web_port, "web viewer", "--web-port")
     browser = None
     if args.web and not args.no_browser:
         browser = _browser_or_none()
         if browser is None:
-            return _error("--web: no web browser found; use --no-browser and open the printed URL yourself", EXIT_SERVE)
+            raise ViewerError("--web: no web browser found; use --no-browser and open the printed URL yourself")
+    if args.save is not None:
+        check_output_path(args.save)
 
-    try:
-        loaded = load_input(args.input, **read_options(args, args.input))
-    except (InputError, OSError) as exc:
-        return _error(str(exc), EXIT_INPUT)
+    loaded = load_input(args.input, **read_options(args, args.input))
     trial = loaded.trial
     if args.accel_kind and trial.accel_kind != args.accel_kind:
         trial = trial.with_(accel_kind=args.accel_kind)
@@ -111,18 +113,15 @@ def run(args: argparse.Namespace) -> int:
             if target is None:
                 tmp = tempfile.TemporaryDirectory(prefix="strapdown-rerun-")
                 target = Path(tmp.name) / "recording.rrd"
-            try:
-                rv.save_rrd(target, rec.trial, rec, **opts)
-            except OSError as exc:
-                return _error(str(exc), EXIT_INPUT)
+            rv.save_rrd(target, rec.trial, rec, **opts)
             if save is not None and not args.quiet:
                 print(f"wrote      {target}  (open with: rerun {target})")
         server = None
         if args.serve:
             try:
                 server, uri = rv.serve_grpc(rec.trial, rec, port=args.port, **opts)
-            except Exception as exc:  # the binding raises plain RuntimeError on bind failures
-                return _error(f"cannot serve gRPC on 127.0.0.1:{args.port}: {exc}", EXIT_SERVE)
+            except RuntimeError as exc:  # the binding raises plain RuntimeError on bind failures
+                raise ViewerError(f"cannot serve gRPC on 127.0.0.1:{args.port}: {exc}") from None
             print(f"serving    {uri}  (connect with: rerun --connect {uri})", flush=True)
         viewer = None
         try:
@@ -131,10 +130,10 @@ def run(args: argparse.Namespace) -> int:
                 try:
                     viewer.start()
                 except ViewerError as exc:
-                    return _error(f"--web: {exc}", EXIT_SERVE)
+                    raise ViewerError(f"--web: {exc}") from None
                 print(f"web viewer {viewer.url}", flush=True)
                 if browser is not None and not browser.open(viewer.url):
-                    return _error("--web: the web browser could not be started; use --no-browser", EXIT_SERVE)
+                    raise ViewerError("--web: the web browser could not be started; use --no-browser")
             if args.serve or args.web:
                 if not args.quiet:
                     print("press Ctrl-C to stop", flush=True)

@@ -86,6 +86,15 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() != ".mcap":
         raise InputError(f"{out}: synth writes MCAP; give an output ending in .mcap")
+    from ..euler import check_sequence
+
+    try:
+        check_sequence(args.euler_seq)
+    except ValueError as exc:  # before any work (the engine's own error names no option)
+        raise InputError(f"--euler-seq: {exc}") from None
+    from ..io.atomic import check_output_path
+
+    check_output_path(out)
     path = synthesize(args.scenario, out, method=args.method, euler_seq=args.euler_seq,
                       progress=False if args.quiet else "auto", **params)
     if not args.quiet:

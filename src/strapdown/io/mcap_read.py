@@ -427,7 +427,7 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
     by_topic = {d.topic: d for d in sc.decoded.values() if d.unsupported is None and d.topic in BY_NAME}
     same = lambda d: d.count == imu.count and np.array_equal(d.get("stamp_ns"), imu.get("stamp_ns"))  # noqa: E731
 
-    def column(name: str, key: str) -> np.ndarray | None:
+    def column(name: str, key: str, undefined_ok: np.ndarray | None = None) -> np.ndarray | None:
         d = by_topic.get(name) if ours else None
         if d is None:
             return None
@@ -435,8 +435,12 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
             raise InputError(f"{where}: topic '{name}' has {d.count} messages whose stamps differ from "
                              f"'{imu.topic}' ({imu.count}); strapdown files stamp every topic alike")
         a = pick(d.get(key))
-        _check_finite(where, name, key, a)
+        # Non-finite values are accepted only where the file's flag topic says they are undefined.
+        _check_finite(where, name, key, a if undefined_ok is None else np.where(undefined_ok[:, None], 0.0, a))
         return a
+
+    flag = column("/body/euler/undefined", "data")
+    undefined = None if flag is None else flag == 1.0
 
     t_exact = column("/strapdown/exact/time", "data")
     time = t_exact if t_exact is not None else (s - origin) / 1e9
@@ -469,8 +473,9 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
             "velocity": column("/body/twist", "linear"), "angular_velocity": column("/body/twist", "angular"),
             "acceleration": column("/body/accel", "linear"),
             "angular_acceleration": column("/body/accel", "angular"),
-            "euler": column("/body/euler/angles", "vector"), "euler_rate": column("/body/euler/rates", "vector"),
-            "euler_accel": column("/body/euler/accels", "vector"),
+            "euler": column("/body/euler/angles", "vector"),
+            "euler_rate": column("/body/euler/rates", "vector", undefined),
+            "euler_accel": column("/body/euler/accels", "vector", undefined),
             "quaternion_norm": column("/body/quaternion_norm", "data"),
         }
         derived = {k: v for k, v in derived.items() if v is not None}

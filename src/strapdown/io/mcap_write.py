@@ -61,6 +61,37 @@ def _derived_columns(rec: Any, euler_seq: str) -> dict[str, np.ndarray]:
     }
 
 
+#: Derived channels that may hold non-finite values, and only with the flag topic
+#: ``/body/euler/undefined`` saying where: an Euler rate at gimbal lock has no value.
+EULER_UNDEFINED_OK = ("euler_rate", "euler_accel")
+
+
+def _check_derived_finite(d: Mapping[str, np.ndarray]) -> np.ndarray | None:
+    """Refuse non-finite derived values, except Euler rates/accelerations (flagged).
+
+    Returns the (N,) float flag column (1.0 where an Euler rate or acceleration is not
+    finite) when there is one such sample, else None.
+
+    Raises
+    ------
+    InputError
+        Any other derived channel holds NaN or inf (named, with the first sample): such a
+        file could not be read back.
+    """
+    for k, v in d.items():
+        if k in EULER_UNDEFINED_OK:
+            continue
+        bad = ~np.isfinite(np.asarray(v, dtype=float).reshape(len(v), -1)).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"derived channel '{k}' is not finite at sample {i} "
+                             f"({int(bad.sum())} samples); refusing to write a file that cannot be read back")
+    undefined = np.zeros(len(d["euler_rate"]), dtype=bool)
+    for k in EULER_UNDEFINED_OK:
+        undefined |= ~np.isfinite(np.asarray(d[k], dtype=float)).all(axis=1)
+    return undefined.astype(np.float64) if undefined.any() else None
+
+
 def _columns(trial: Trial, rec: Any, truth: Any, euler_seq: str, exact_time: bool) -> dict[str, np.ndarray]:
     n = trial.n
     cols: dict[str, np.ndarray] = {"accel": trial.accel}
@@ -81,6 +112,9 @@ def _columns(trial: Trial, rec: Any, truth: Any, euler_seq: str, exact_time: boo
                 raise InputError(f"derived channel '{k}' has {v.shape[0]} samples, the trial {n}")
         cols.update(d)
         cols["quaternion_xyzw"] = quat.to_xyzw(d["quaternion"])
+        undefined = _check_derived_finite(d)
+        if undefined is not None:
+            cols["euler_undefined"] = undefined
     if truth is not None:
         if not np.array_equal(np.asarray(truth.time), trial.time):
             raise InputError("truth must be on the trial's time base (same time array)")

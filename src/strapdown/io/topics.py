@@ -85,6 +85,9 @@ TOPICS: tuple[Topic, ...] = (
           "Euler angle rates"),
     Topic("/body/euler/accels", V3S, "euler", "derived", (("vector", "euler_accel", VEC),), "rad/s²",
           "Euler angle accelerations"),
+    Topic("/body/euler/undefined", F64, "", "derived", (("data", "euler_undefined", ""),), "1",
+          "written only when some Euler rate or acceleration is not finite (at gimbal lock they are "
+          "undefined: stored as NaN/inf as computed): 1 at those samples, else 0; stamp = log time"),
     Topic("/body/quaternion_norm", F64, "", "derived", (("data", "quaternion_norm", ""),), "1",
           "norm |q| of the integrated quaternion (drift diagnostic); stamp = log time"),
     Topic("/body/path", "nav_msgs/msg/Path", "world", "derived", (), "m",

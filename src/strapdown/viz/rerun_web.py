@@ -4,19 +4,29 @@
 ``rerun`` CLI binary shipped in the rerun-sdk wheel, started with
 ``--bind 127.0.0.1 --serve-web``.  We start the *binary* (not the ``rerun`` Python
 console script, which leaves the binary running when it is killed) and stop it by
-its own PID.
+its own PID.  The child also dies with us: on Linux it asks the kernel for SIGTERM when
+its parent dies (``prctl(PR_SET_PDEATHSIG)``), so a ``kill -9`` of strapdown leaves no
+viewer listening.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
-__all__ = ["RerunWebViewer", "rerun_binary", "free_port", "port_in_use", "ViewerError"]
+from ..trial import InputError
+
+__all__ = ["RerunWebViewer", "rerun_binary", "free_port", "port_in_use", "check_port", "ViewerError"]
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 HOST = "127.0.0.1"
 
@@ -56,6 +66,44 @@ def port_in_use(port: int, host: str = HOST) -> bool:
         except OSError:
             return True
     return False
+
+
+def check_port(port: int, what: str, option: str, host: str = HOST) -> None:
+    """Fail before any work when ``port`` cannot be listened on.
+
+    Raises
+    ------
+    InputError
+        ``port`` is not a TCP port number (0–65535; 0 means "any free port").
+    ViewerError
+        It is busy, or privileged (below 1024 without root): the message says which.
+    """
+    if not 0 <= int(port) <= 65535:
+        raise InputError(f"{option} {port}: not a TCP port (0-65535; 0 picks a free one)")
+    if port == 0:
+        return
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            if exc.errno in (errno.EACCES, errno.EPERM):
+                raise ViewerError(f"{what} port {port} on {host}: permission denied (ports below 1024 need "
+                                  f"root); pick one from 1024 up with {option}") from None
+            if exc.errno == errno.EADDRINUSE:
+                raise ViewerError(f"{what} port {port} on {host} is already in use; pick another with {option}") from None
+            raise ViewerError(f"{what} port {port} on {host}: {exc.strerror or exc}") from None
+
+
+# Looked up in the parent: between fork and exec the child should only call, not load.
+_PRCTL = ctypes.CDLL(None, use_errno=True).prctl if sys.platform.startswith("linux") else None
+
+
+def _die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec
+    """In the child, before exec: SIGTERM when the parent dies (Linux), or exit if it already has."""
+    if _PRCTL is not None:
+        _PRCTL(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died between fork and prctl
+        os._exit(1)
 
 
 def _listening(port: int) -> bool:
@@ -116,9 +164,8 @@ class RerunWebViewer:
 
     def start(self) -> "RerunWebViewer":
         """Start the binary and wait until both ports accept connections."""
-        for what, port in (("web viewer", self.web_port), ("gRPC", self.grpc_port)):
-            if port_in_use(port):
-                raise ViewerError(f"{what} port {port} on {HOST} is already in use; choose another")
+        for what, port, option in (("web viewer", self.web_port, "--web-port"), ("gRPC", self.grpc_port, "--port")):
+            check_port(port, what, option)
         src = Path(self.source)
         if "://" not in self.source and not src.is_file():
             raise ViewerError(f"no such recording: {self.source}")
@@ -134,8 +181,12 @@ class RerunWebViewer:
         out = open(self.log_path, "ab") if self.log_path else subprocess.DEVNULL
         try:
             # Own session: a Ctrl-C meant for us does not reach the viewer half-way.
+            # PDEATHSIG follows the *thread* that forks: start viewers from a thread that lives as
+            # long as they should (the CLI's main thread does).
+            parent = os.getpid()
             self.proc = subprocess.Popen(
-                cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+                cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                preexec_fn=lambda: _die_with_parent(parent),
             )
         finally:
             if out is not subprocess.DEVNULL:

@@ -1,0 +1,152 @@
+"""The CLI's error contract: bad invocations give exit 2 (or 3 for servers) and ONE stderr line.
+
+``strapdown.cli.main`` is the one place that turns errors into that line; these tests run
+a list of bad invocations through it and check that nothing else reaches stderr: no
+traceback, no numpy warning, no second line.  Also: a closed stdout pipe, privileged
+ports, ``--port 0`` printing the real port, and Euler rates at gimbal lock in MCAP files.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import strapdown as sd
+from strapdown.cli import main
+from strapdown.io.mcap import read_mcap, write_mcap
+
+SRC = str(Path(sd.__file__).resolve().parents[1])
+TUMBLE = Path(__file__).resolve().parents[1] / "recordings" / "tumble.mcap"
+
+
+@pytest.fixture
+def files(tmp_path):
+    corrupt = tmp_path / "corrupt.mcap"
+    data = bytearray(TUMBLE.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    corrupt.write_bytes(bytes(data))
+    huge = tmp_path / "huge.csv"
+    huge.write_text("time,acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n"
+                    + "".join(f"{k / 100},1e308,1e308,1e308,0,0,0\n" for k in range(20)))
+    (tmp_path / "sub").mkdir()
+    return {"corrupt": str(corrupt), "huge": str(huge), "dir": str(tmp_path), "missing": str(tmp_path / "no.mcap"),
+            "nofolder": str(tmp_path / "none" / "x.mcap"), "tmp": tmp_path}
+
+
+BAD = [
+    (["info", "{missing}"], 2, r"no\.mcap: no such file"),
+    (["info", "{corrupt}"], 2, r"corrupt\.mcap: .*at byte \d+"),
+    (["info", "{dir}"], 2, r"unknown file type"),
+    (["reconstruct", "{corrupt}"], 2, r"corrupt\.mcap: .*at byte \d+"),
+    (["reconstruct", "no_such_scenario"], 2, r"not a scenario name"),
+    (["synth", "tumble", "--euler-seq", "ABC", "-o", "{dir}/x.mcap"], 2, r"--euler-seq: unknown Euler sequence 'ABC'"),
+    (["synth", "tumble", "-o", "{nofolder}"], 2, r"output folder '.*none' does not exist"),
+    (["rerun", "tumble", "--save", "{nofolder}"], 2, r"does not exist"),
+    (["rerun", "tumble", "--save", "{dir}"], 2, r"is a folder"),
+    (["rerun", "tumble", "--serve", "--port", "99999"], 2, r"--port 99999: not a TCP port"),
+    (["rerun", "tumble", "--web", "--web-port", "-1"], 2, r"--web-port -1: not a TCP port"),
+    (["rerun", "{corrupt}", "--save", "{dir}/x.rrd"], 2, r"corrupt\.mcap: "),
+]
+
+
+@pytest.mark.parametrize("argv, code, message", BAD, ids=[" ".join(a) for a, _, _ in BAD])
+def test_bad_invocation_is_one_line_and_an_exit_code(files, capsys, argv, code, message):
+    argv = [a.format(**files) for a in argv]
+    assert main(argv) == code
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"strapdown {argv[0]}: error: ") and re.search(message, lines[0]), lines[0]
+    assert "Traceback" not in err and "np.float64" not in err
+
+
+def test_numpy_warnings_never_reach_stderr(files, capsys):
+    """Overflowing input: whatever the outcome, stderr holds at most the one error line."""
+    code = main(["reconstruct", files["huge"]])
+    err = capsys.readouterr().err
+    assert "Warning" not in err and "warn" not in err.lower()
+    assert (code == 0 and err == "") or (code == 2 and len(err.splitlines()) == 1), (code, err)
+
+
+def test_closed_stdout_pipe_is_quiet(tmp_path):
+    """``strapdown info X | head -1``: the reader goes away; no BrokenPipe traceback."""
+    env = dict(os.environ, PYTHONPATH=SRC)
+    proc = subprocess.Popen([sys.executable, "-m", "strapdown.cli", "info", str(TUMBLE)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env)
+    proc.stdout.close()  # no reader left: the first write fails with EPIPE
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert err == "" and proc.returncode == 141
+
+
+def _privileged_free_port() -> int:
+    for port in range(1000, 600, -1):
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    pytest.fail("no free port below 1024")
+
+
+def test_privileged_web_port_says_permission_denied(tmp_path):
+    port = _privileged_free_port()
+    code = "import sys; from strapdown.cli import main; sys.exit(main(sys.argv[1:]))"
+    cmd = [sys.executable, "-c", code, "rerun", "tumble", "--web", "--no-browser", "--web-port", str(port)]
+    if os.geteuid() == 0:  # root may bind anything: run as nobody, as a user would
+        if shutil.which("setpriv") is None:
+            pytest.fail("setpriv (util-linux) is needed to drop root for this test")
+        cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"] + cmd
+    env = dict(os.environ, PYTHONPATH=SRC, HOME=str(tmp_path), PYTHONDONTWRITEBYTECODE="1")
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120, cwd="/")
+    assert out.returncode == 3, out.stderr
+    assert out.stderr.splitlines() == [
+        f"strapdown rerun: error: web viewer port {port} on 127.0.0.1: permission denied (ports below 1024 need "
+        "root); pick one from 1024 up with --web-port"]
+
+
+def test_serve_on_port_zero_prints_the_real_port(capsys):
+    assert main(["rerun", "tumble", "--serve", "--port", "0", "--exit-after", "0", "-q"]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"serving    rerun\+http://127\.0\.0\.1:(\d+)/proxy", out)
+    assert m and int(m.group(1)) > 0, out
+
+
+def test_euler_rates_at_gimbal_lock_are_stored_as_computed_and_flagged(tmp_path):
+    """Identity start = the lock of every proper-Euler sequence: rates there are not finite."""
+    sc = sd.scenarios.get("tumble")
+    rec = sd.reconstruct(sc.trial, sc.initial)
+    rates = rec.euler_rate("ZXZ")
+    bad = ~np.isfinite(rates).all(axis=1) | ~np.isfinite(rec.euler_accel("ZXZ")).all(axis=1)
+    assert bad[0]  # what this test is about
+    p = write_mcap(tmp_path / "z.mcap", sc.trial, rec, euler_seq="ZXZ")
+    back = read_mcap(p)
+    np.testing.assert_array_equal(back.derived["euler_rate"], rates)  # NaN/inf as computed, bit for bit
+    assert back.meta["file"]["topics"]["/body/euler/undefined"]["count"] == sc.trial.n
+    flag = back.meta["file"]["topics"]["/body/euler/undefined"]
+    assert "1 at those samples" in flag["metadata"]["description"]
+    # A ZYX file of the same trial has no such samples and no flag topic.
+    assert "/body/euler/undefined" not in read_mcap(write_mcap(tmp_path / "y.mcap", sc.trial, rec)).meta["file"]["topics"]
+
+
+def test_non_finite_outside_the_euler_rates_is_refused_at_write(tmp_path):
+    sc = sd.scenarios.get("tumble")
+    rec = sd.reconstruct(sc.trial, sc.initial)
+    d = {k: np.array(getattr(rec, k), dtype=float) for k in ("position", "velocity", "acceleration", "quaternion",
+                                                               "quaternion_norm", "angular_velocity",
+                                                               "angular_acceleration")}
+    d.update(euler=rec.euler("ZYX"), euler_rate=rec.euler_rate("ZYX"), euler_accel=rec.euler_accel("ZYX"))
+    d["position"][7, 1] = np.inf
+    meta = {"reconstruction": {"method": "magnus4", "euler_seq": "ZYX"}}
+    with pytest.raises(sd.InputError, match=r"derived channel 'position' is not finite at sample 7 \(1 samples\)"):
+        write_mcap(tmp_path / "bad.mcap", sc.trial, d, meta=meta)
+    assert list(tmp_path.iterdir()) == []
