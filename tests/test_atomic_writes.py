@@ -108,7 +108,7 @@ def test_sigterm_during_a_large_mcap_write_leaves_no_temp_file_and_the_old_file_
     write_mcap(out, _trial(30))
     before = out.read_bytes()
     env = dict(os.environ, PYTHONPATH=str(Path(sd.__file__).resolve().parents[1]))
-    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(out), "3000000"], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(out), "1500000"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env, text=True)
     try:
         assert proc.stdout.readline().strip() == "ready"
@@ -167,3 +167,124 @@ def test_tiny_trials_write_with_their_reconstruction_and_read_back(tmp_path, n):
     got = np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z] for q in msgs[0].poses])
     assert np.array_equal(got, rec.position)
     assert [q.header.frame_id for q in msgs[0].poses] == ["world"] * n
+
+
+# ----------------------------------------------------------------------------- rerun --save
+
+
+@pytest.fixture(scope="module")
+def tumble_rec():
+    sc = sd.scenarios.get("tumble")
+    return sc, sd.reconstruct(sc.trial, sc.initial, gravity=sc.gravity)
+
+
+def test_rrd_save_does_not_follow_a_planted_symlink_and_replaces_atomically(tmp_path, tumble_rec):
+    from strapdown.viz import rerun_view as rv
+
+    sc, rec = tumble_rec
+    victim = tmp_path / "victim"
+    victim.write_text("precious")
+    out = tmp_path / "r.rrd"
+    for n in (f"{out.name}.tmp", f".{out.name}.tmp", f".{out.name}.{os.getpid()}.tmp"):
+        (tmp_path / n).symlink_to(victim)
+    out.symlink_to(victim)  # even the target name: the link is replaced, its target untouched
+    rv.save_rrd(out, sc.trial, rec, euler=False)
+    assert victim.read_text() == "precious" and not out.is_symlink()
+    assert len(rv.read_rrd(out)["/" + rv.BODY]["sample"]) == sc.trial.n
+
+
+def test_failed_rrd_save_keeps_the_previous_recording(tmp_path, tumble_rec, monkeypatch):
+    from strapdown.viz import rerun_io
+    from strapdown.viz import rerun_view as rv
+
+    sc, rec = tumble_rec
+    out = rv.save_rrd(tmp_path / "r.rrd", sc.trial, rec, euler=False)
+    before = out.read_bytes()
+
+    def broken(*a, **k):
+        raise RuntimeError("logging failed half-way")
+
+    monkeypatch.setattr(rerun_io, "log_reconstruction", broken)
+    with pytest.raises(RuntimeError, match="half-way"):
+        rv.save_rrd(out, sc.trial, rec, euler=False)
+    assert out.read_bytes() == before and _temp_files(tmp_path) == []
+
+
+_RRD_WRITER = """
+import sys, strapdown as sd
+from strapdown.viz import rerun_view as rv
+sc = sd.scenarios.get("coning", duration_s=400.0, rate_hz=1000.0)
+rec = sd.reconstruct(sc.trial, sc.initial, gravity=sc.gravity)
+print("ready", flush=True)
+rv.save_rrd(sys.argv[1], sc.trial, rec, euler=False)
+print("done", flush=True)
+"""
+
+
+def test_sigterm_during_rrd_save_keeps_the_previous_file_and_no_temp(tmp_path, tumble_rec, sandbox_home):
+    from strapdown.viz import rerun_view as rv
+
+    sc, rec = tumble_rec
+    out = rv.save_rrd(tmp_path / "big.rrd", sc.trial, rec, euler=False)
+    before = out.read_bytes()
+    env = dict(os.environ, PYTHONPATH=str(Path(sd.__file__).resolve().parents[1]))
+    proc = subprocess.Popen([sys.executable, "-c", _RRD_WRITER, str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
+        wait_until(lambda: any((tmp_path / n).stat().st_size > 0 for n in _temp_files(tmp_path)),
+                   timeout=120, what="the temporary .rrd to receive data")
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGTERM, proc.stderr.read()
+    assert _temp_files(tmp_path) == [] and out.read_bytes() == before
+
+
+# ----------------------------------------------------------------------------- view --export
+
+
+def _export(tmp_path, *extra):
+    from strapdown.commands import view as view_cmd
+
+    return view_cmd.main(["view", "tumble", "--export", str(tmp_path / "t.viser"), *extra])
+
+
+def test_export_client_refuses_to_overwrite_without_force(tmp_path, capsys):
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "index.html").write_text("mine")
+    assert _export(tmp_path, "--export-client", str(site)) == 2
+    err = capsys.readouterr().err
+    assert f"{site / 'index.html'}: already exists; pass --force to overwrite it" in err
+    assert (site / "index.html").read_text() == "mine" and not (site / "t.viser").exists()
+
+
+def test_export_never_follows_a_symlink_out_of_the_folder(tmp_path, capsys):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    victim = outside / "victim.html"
+    victim.write_text("precious")
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "index.html").symlink_to(victim)
+    (site / "t.viser").symlink_to(outside / "victim.viser")
+    assert _export(tmp_path, "--export-client", str(site)) == 2
+    assert "is a symbolic link" in capsys.readouterr().err
+    # With --force the links themselves are replaced by files; nothing outside is written.
+    assert _export(tmp_path, "--export-client", str(site), "--force") == 0
+    assert victim.read_text() == "precious" and not (outside / "victim.viser").exists()
+    assert not (site / "index.html").is_symlink() and (site / "index.html").stat().st_size > 1000
+    assert not (site / "t.viser").is_symlink() and (site / "t.viser").stat().st_size > 1000
+    assert _temp_files(site) == []
+
+
+def test_export_file_is_not_overwritten_without_force(tmp_path, capsys):
+    (tmp_path / "t.viser").write_bytes(b"old")
+    assert _export(tmp_path) == 2
+    assert "already exists; pass --force" in capsys.readouterr().err
+    assert (tmp_path / "t.viser").read_bytes() == b"old"
+    assert _export(tmp_path, "--force") == 0 and (tmp_path / "t.viser").read_bytes() != b"old"

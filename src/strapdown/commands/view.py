@@ -44,6 +44,8 @@ def _add_server_options(p: argparse.ArgumentParser) -> None:
                    help="write an offline scene recording instead of serving (see docs: ?playbackPath=)")
     p.add_argument("--export-client", metavar="DIR", default=None,
                    help="with --export: also copy viser's static web client to DIR and put the file in it")
+    p.add_argument("--force", action="store_true",
+                   help="with --export: overwrite existing files (symlinks are replaced, never followed)")
 
 
 def register(subparsers: Any) -> None:
@@ -61,13 +63,13 @@ def register(subparsers: Any) -> None:
 
 def _run(loaded: Any, args: argparse.Namespace) -> int:
     if args.export:
-        from ..viz.viser_export import export_viser, write_client
+        from ..viz.viser_export import check_export, export_viser, write_client
 
-        out = Path(args.export)
+        force = getattr(args, "force", False)
+        out = check_export(args.export, args.export_client, force=force)
         if args.export_client:
-            site = write_client(args.export_client)
-            out = site / out.name
-        export_viser(loaded, out)
+            write_client(args.export_client, force=force)
+        export_viser(loaded, out, force=force)
         print(f"strapdown: wrote {out}")
         if args.export_client:
             print(f"  open: python -m http.server -d {args.export_client} 8000 --bind 127.0.0.1  then "

@@ -17,21 +17,24 @@ shipped in the viser wheel; no network).
 
 from __future__ import annotations
 
-import shutil
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..io.atomic import atomic_output, check_output_path
+from ..trial import InputError
+
 from . import scene
 from .viser_model import Model
 from .viser_nodes import SceneNodes, add_shared_scene, body_mesh
 
-__all__ = ["export_viser", "write_client"]
+__all__ = ["export_viser", "write_client", "check_export", "client_build"]
 
 
 def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames: int = 3000,
-                 mesh: str = "sensor_box") -> Path:
+                 mesh: str = "sensor_box", force: bool = False) -> Path:
     """Record the default reconstruction's replay to a ``.viser`` file.
 
     Parameters
@@ -43,6 +46,9 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
         Frames per second of trial time in the recording (real-time playback).
     max_frames : int
         Cap on recorded frames (long trials are replayed faster, not truncated).
+    force : bool
+        Overwrite an existing ``path`` (else :class:`~strapdown.InputError`, before any work).
+        The file is written atomically: a symlink at ``path`` is replaced, never followed.
 
     Returns
     -------
@@ -51,6 +57,9 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
     """
     import viser
 
+    path = Path(path)
+    _refuse_existing(path, force)
+    check_output_path(path)
     model = Model(loaded)
     res = model.result(model.default_settings)
     # Port 0 asks the OS for any free port: nothing connects, we only record.
@@ -82,18 +91,86 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
         data = ser.serialize()
     finally:
         server.stop()
-    path = Path(path)
-    path.write_bytes(data)
+    with atomic_output(path) as (_, f):
+        f.write(data)
     return path
 
 
-def write_client(out_dir: str | Path) -> Path:
-    """Copy viser's prebuilt static web client to ``out_dir`` (what ``viser-build-client`` does)."""
+def client_build() -> Path:
+    """Folder of viser's prebuilt static web client inside the installed wheel."""
     import viser
 
     build = Path(viser.__file__).resolve().parent / "client" / "build"
     if not (build / "index.html").exists():
-        raise FileNotFoundError(f"viser's client build not found at {build}; run `viser-build-client --out-dir DIR`")
+        raise InputError(f"viser's client build not found at {build}; run `viser-build-client --out-dir DIR`")
+    return build
+
+
+def _refuse_existing(path: Path, force: bool) -> None:
+    if not force and (path.exists() or path.is_symlink()):
+        raise InputError(f"{path}: already exists; pass --force to overwrite it")
+
+
+def _plan(out: Path) -> list[tuple[Path, Path]]:
+    """(source file, target) pairs for copying the client into ``out``; refuse symlinked folders.
+
+    ``out`` itself may be a link the user chose; nothing *inside* it is followed, so the
+    copy never writes outside ``out``.
+    """
+    build = client_build()
+    pairs: list[tuple[Path, Path]] = []
+    for root, dirs, names in os.walk(build):
+        rel = Path(root).relative_to(build)
+        for d in dirs:
+            t = out / rel / d
+            if t.is_symlink():
+                raise InputError(f"{t}: is a symbolic link; refusing to write through it out of {out}")
+            if t.exists() and not t.is_dir():
+                raise InputError(f"{t}: exists and is not a folder")
+        pairs += [(Path(root) / n, out / rel / n) for n in sorted(names)]
+    return pairs
+
+
+def check_export(path: str | Path, client_dir: str | Path | None = None, force: bool = False) -> Path:
+    """Check ``--export PATH [--export-client DIR] [--force]`` before any work; return the .viser target.
+
+    Raises
+    ------
+    InputError
+        A target exists and ``force`` is false; a folder inside ``DIR`` is a symlink;
+        ``DIR`` is a file; the output folder is missing.
+    """
+    path = Path(path)
+    if client_dir is None:
+        _refuse_existing(path, force)
+        return check_output_path(path)
+    out = Path(client_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    if not out.exists():
+        check_output_path(out)  # its parent must exist
+    target = out / path.name
+    for _, t in _plan(out) + [(path, target)]:
+        if t.is_symlink() and not force:
+            raise InputError(f"{t}: is a symbolic link; pass --force to replace it (it is replaced, not followed)")
+        _refuse_existing(t, force)
+    return target
+
+
+def write_client(out_dir: str | Path, force: bool = False) -> Path:
+    """Copy viser's prebuilt static web client to ``out_dir`` (what ``viser-build-client`` does).
+
+    Every file is written atomically (:func:`strapdown.io.atomic.atomic_output`); an existing
+    file is overwritten only with ``force``; a symlink inside ``out_dir`` is never followed
+    (a file link is replaced with ``force``, a folder link is refused).
+    """
     out = Path(out_dir)
-    shutil.copytree(build, out, dirs_exist_ok=True)
+    pairs = _plan(out)
+    for _, t in pairs:
+        _refuse_existing(t, force)
+    out.mkdir(exist_ok=True)
+    for src, t in pairs:
+        t.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_output(t) as (_, f):
+            f.write(src.read_bytes())
     return out
