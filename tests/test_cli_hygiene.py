@@ -150,3 +150,28 @@ def test_non_finite_outside_the_euler_rates_is_refused_at_write(tmp_path):
     with pytest.raises(sd.InputError, match=r"derived channel 'position' is not finite at sample 7 \(1 samples\)"):
         write_mcap(tmp_path / "bad.mcap", sc.trial, d, meta=meta)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_sort_and_dedupe_options_the_error_suggests_exist(tmp_path, capsys):
+    from test_mcap_foreign import foreign, regular
+
+    s = regular(10)
+    s[4] = s[3]
+    p = foreign(tmp_path / "d.mcap", s)
+    assert main(["reconstruct", str(p), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "(--dedupe)" in err
+    assert main(["reconstruct", str(p), "-q", "--dedupe"]) == 0
+    s = regular(10)
+    s[6], s[7] = s[7], s[6]
+    p = foreign(tmp_path / "b.mcap", s)
+    assert main(["reconstruct", str(p), "-q"]) == 2 and "(--sort)" in capsys.readouterr().err
+    assert main(["reconstruct", str(p), "-q", "--sort"]) == 0
+
+
+def test_output_path_is_checked_before_the_reconstruction(tmp_path, capsys):
+    assert main(["reconstruct", "tumble", "-o", str(tmp_path / "none" / "r.mcap")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "does not exist" in err  # no summary: nothing was reconstructed
+    assert main(["reconstruct", "tumble", "-o", str(tmp_path / "r.txt")]) == 2
+    assert "unknown output type" in capsys.readouterr().err

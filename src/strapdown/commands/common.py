@@ -54,6 +54,10 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--accel-kind", choices=("specific_force", "kinematic"), default=None,
                    help="what the acceleration columns of a CSV mean (default specific_force)")
     g.add_argument("--topic", default=None, help="MCAP: IMU topic to read when there are several")
+    g.add_argument("--sort", action="store_true",
+                   help="MCAP: sort IMU messages by stamp instead of failing on stamps that go backwards")
+    g.add_argument("--dedupe", action="store_true",
+                   help="MCAP: drop messages whose stamp repeats the previous one (keeping the first)")
 
 
 def read_options(args: argparse.Namespace, spec: str) -> dict[str, Any]:
@@ -65,8 +69,12 @@ def read_options(args: argparse.Namespace, spec: str) -> dict[str, Any]:
             opts["units"] = dict(kv.split("=", 1) for kv in args.units.split(","))
         if getattr(args, "accel_kind", None):
             opts["accel_kind"] = args.accel_kind
-    elif suffix == ".mcap" and getattr(args, "topic", None):
-        opts["topic"] = args.topic
+    elif suffix == ".mcap":
+        if getattr(args, "topic", None):
+            opts["topic"] = args.topic
+        for flag in ("sort", "dedupe"):
+            if getattr(args, flag, False):
+                opts[flag] = True
     return opts
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -85,6 +86,12 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output:  # before the (possibly long) reconstruction, not after it
+        from ..io.atomic import check_output_path
+
+        if Path(args.output).suffix.lower() not in (".csv", ".mcap"):
+            raise InputError(f"{args.output}: unknown output type (expected .csv or .mcap)")
+        check_output_path(args.output)
     loaded = load_input(args.input, **read_options(args, args.input))
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)

@@ -529,7 +529,11 @@ def _parse_top(op: int, hdr: bytes, body: bytes, pending) -> tuple[str, object] 
 
 
 def message_counts(stream: IO[bytes], size: int) -> dict[int, int]:
-    """Messages per channel id from the summary's Statistics record ({} if there is none or it is unreadable)."""
+    """Messages per channel id from the summary's Statistics record ({} if there is none or it is unreadable).
+
+    Used only to preallocate the decoded columns (the reader switches to growing parts when
+    the counts are wrong), so an unreadable summary is not an error here.
+    """
     try:
         if size < 8 + 29 + 8:
             return {}
@@ -549,8 +553,8 @@ def message_counts(stream: IO[bytes], size: int) -> dict[int, int]:
                 st = Statistics.read(ReadDataStream(io.BytesIO(summary[pos + 9:pos + 9 + length])))
                 return dict(st.channel_message_counts)
             pos += 9 + length
-    except (OSError, struct.error, ValueError, EOFError):
-        pass
-    except Exception:  # a malformed summary only costs the preallocation
-        pass
+    except (OSError, *_MALFORMED):
+        # Only a sizing hint: a damaged summary costs the preallocation, nothing else.  The data
+        # section is read and CRC-checked on its own, and reports damage there.
+        return {}
     return {}
