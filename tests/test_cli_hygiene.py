@@ -68,12 +68,15 @@ def test_bad_invocation_is_one_line_and_an_exit_code(files, capsys, argv, code, 
     assert "Traceback" not in err and "np.float64" not in err
 
 
-def test_numpy_warnings_never_reach_stderr(files, capsys):
-    """Overflowing input: whatever the outcome, stderr holds at most the one error line."""
-    code = main(["reconstruct", files["huge"]])
-    err = capsys.readouterr().err
-    assert "Warning" not in err and "warn" not in err.lower()
-    assert (code == 0 and err == "") or (code == 2 and len(err.splitlines()) == 1), (code, err)
+def test_numpy_warnings_never_reach_stderr(files):
+    """Overflowing input: whatever the outcome, stderr holds at most the one error line.
+
+    In a subprocess: pytest would capture the warnings itself and hide a leak.
+    """
+    out = subprocess.run([sys.executable, "-m", "strapdown.cli", "reconstruct", files["huge"]], capture_output=True,
+                         text=True, env=dict(os.environ, PYTHONPATH=SRC), timeout=120)
+    assert "Warning" not in out.stderr and "warn" not in out.stderr.lower(), out.stderr
+    assert (out.returncode == 0 and out.stderr == "") or (out.returncode == 2 and len(out.stderr.splitlines()) == 1)
 
 
 def test_closed_stdout_pipe_is_quiet(tmp_path):
