@@ -20,7 +20,7 @@ import stat
 import tempfile
 import threading
 from pathlib import Path
-from typing import Iterator
+from typing import IO, Any, Iterator
 
 from ..trial import InputError
 
@@ -88,7 +88,7 @@ def check_output_path(path: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | Path, mode: str = "wb") -> Iterator[tuple[Path, object]]:
+def atomic_output(path: str | Path, mode: str = "wb") -> Iterator[tuple[Path, IO[Any]]]:
     """Open a temporary file beside ``path``; on success it replaces ``path``.
 
     Parameters
@@ -125,7 +125,7 @@ def atomic_output(path: str | Path, mode: str = "wb") -> Iterator[tuple[Path, ob
         _LIVE.add(tmp)
     ok = False
     try:
-        fh = os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": ""} if "b" not in mode else {}))
+        fh: IO[Any] = os.fdopen(fd, mode) if "b" in mode else os.fdopen(fd, mode, encoding="utf-8", newline="")
         with fh:
             yield Path(tmp), fh
             # On disk before the rename, so a crash right after it cannot leave an empty or

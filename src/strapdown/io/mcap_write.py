@@ -182,7 +182,7 @@ def _path_message(cols: Mapping[str, np.ndarray], ns: np.ndarray) -> tuple[bytes
         values[f"pose.position.{c}"] = cols["position"][pick, i]
     for i, c in enumerate("xyzw"):
         values[f"pose.orientation.{c}"] = cols["quaternion_xyzw"][pick, i]
-    if "poses" in dt.names:  # a long path is one (m,) subarray (see cdr.layout)
+    if "poses" in (dt.names or ()):  # a long path is one (m,) subarray (see cdr.layout)
         poses = msg["poses"]
         for k, v in values.items():
             poses[k] = v

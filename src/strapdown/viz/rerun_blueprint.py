@@ -26,7 +26,8 @@ def _view(name: str, frame: tuple[str, float | None] | None, **kw: Any) -> rrb.T
         # Clipped near gimbal lock: a fixed y range (the markers sit on its edges); still zoomable.
         extra["axis_y"] = rrb.ScalarAxis(range=(-limit, limit), zoom_lock=False)
         name = f"{name}, clipped at ±{limit:.3g} near lock (× = beyond)"
-    return rrb.TimeSeriesView(name=name, plot_legend=rrb.PlotLegend(corner=corner, visible=True), **extra, **kw)
+    legend = rrb.PlotLegend(corner=getattr(rrb.Corner2D, corner), visible=True)
+    return rrb.TimeSeriesView(name=name, plot_legend=legend, **extra, **kw)
 
 
 def _plotter(S: dict[str, Series], framing: Framing | None):
