@@ -372,8 +372,9 @@ def read_mcap(
     except InputError as exc:
         if sc.stopped is None:
             raise
+        inner = str(exc).removeprefix(f"{where}: ")  # the file is named once
         raise sc.error(f"{where}: {sc.problem()}; recovered {sum(sc.counts.values())} messages, "
-                       f"not enough for a trial ({exc})") from None
+                       f"not enough for a trial ({inner})") from None
     if sc.stopped is not None:
         d = loaded.meta["file"]["topic"]
         raise sc.error(
