@@ -209,8 +209,13 @@ def test_series_names_match_component_count(saved):
 
 def test_truth_adds_error_series(saved, tumble):
     sc, rec = tumble[0], tumble[1]
-    got = saved[1][_e(rv.series_table(SEQ)["position_error"].path)]["Scalars:scalars"][:, 0]
-    np.testing.assert_allclose(got, np.linalg.norm(rec.position - sc.truth.position, axis=1))
+    path = _e(rv.series_table(SEQ)["position_error"].path)
+    got = saved[1][path]["Scalars:scalars"][:, 0]
+    err = np.linalg.norm(rec.position - sc.truth.position, axis=1)
+    k = -int(np.floor(np.log10(err.max())))  # tumble's error is ~2e-8 m: plotted × 1e8, said in the name
+    assert k >= 3
+    np.testing.assert_array_equal(got, err * 10.0**k)
+    assert saved[1][path + " (static)"]["SeriesLines:names"][0] == [f"|p − p_true| × 1e{k} (m)"]
 
 
 def test_chunks_are_at_most_chunk_rows(tumble, tmp_path):

@@ -7,6 +7,7 @@ Pure numpy (no rerun import), so the framing rules are tested without a viewer.
   it; one such spike flattens the whole plot.  :func:`clip_limit` picks a y range from the
   samples away from the lock; the data stay as they are (the file is lossless), the view's
   y axis is fixed to ``±limit`` and every sample beyond it gets a marker at the edge.
+- **Errors against truth** under 1e-3 are scaled the same way (:func:`tick_scale`).
 - **|q| − 1 with readable ticks.**  The carried quaternion norm differs from 1 by ~1e-15;
   plotted raw, every tick reads ``1.000000000000``.  :func:`norm_error_scale` gives the
   power of ten that brings ``max |(|q| − 1)|`` into [1, 10).
@@ -24,7 +25,7 @@ from .. import quaternion as quat
 from .rerun_series import Series, series_table
 
 __all__ = ["NEAR_LOCK_RAD", "CLIP_FACTOR", "clip_limit", "norm_error_scale", "legend_corner", "series_values",
-           "CLIPPED_KEYS"]
+           "CLIPPED_KEYS", "tick_scale"]
 
 #: Samples closer than this to gimbal lock (rad, ≈ 10°) do not set a clipped plot's range.
 NEAR_LOCK_RAD = np.radians(10.0)
@@ -103,6 +104,39 @@ def norm_error_scale(norm: np.ndarray) -> float:
     return float(10.0 ** -np.floor(np.log10(m)))
 
 
+def tick_scale(values: np.ndarray, below: float = 1e-3) -> float:
+    """Power of ten that brings ``max |values|`` into [1, 10) when it is under ``below``, else 1.
+
+    For errors against truth of 1e-9 m, whose ticks would read ``0.000 000 000 8``.
+
+    Examples
+    --------
+    >>> tick_scale(np.array([0.0, 8e-10]))
+    10000000000.0
+    >>> tick_scale(np.array([0.5]))
+    1.0
+    """
+    v = np.abs(np.asarray(values, dtype=float))
+    m = float(v[np.isfinite(v)].max()) if np.isfinite(v).any() else 0.0
+    if m == 0.0 or m >= below:
+        return 1.0
+    return float(10.0 ** -np.floor(np.log10(m)))
+
+
+def _factor(scale: float) -> str:
+    """A power of ten as ``1e8`` (not ``1e+08``)."""
+    return f"1e{int(round(np.log10(scale)))}"
+
+
+def _scaled(series: Series, values: np.ndarray, scale: float) -> tuple[Series, np.ndarray]:
+    """``values × scale``, the factor written into each name before its unit: ``|p − p_true| × 1e8 (m)``."""
+    if scale == 1.0:
+        return series, values
+    factor = _factor(scale)
+    names = tuple(f"{n.rsplit(' (', 1)[0]} × {factor} ({n.rsplit(' (', 1)[1]}" for n in series.names)
+    return Series(series.path, names, series.colors), values * scale
+
+
 def legend_corner(values: np.ndarray, limit: float | None = None, box: float | None = None,
                   max_points: int = 20_000) -> str:
     """The plot corner (rerun ``Corner2D`` name) that the curves of ``values`` (N, k) cross least.
@@ -167,7 +201,7 @@ def series_values(trial: Any, rec: Any, *, euler: Any = False, truth: Any = None
     norm = np.asarray(rec.quaternion_norm, dtype=float)
     s = norm_error_scale(norm)
     qn = S["quaternion_norm"]
-    label = "|q| − 1 (1)" if s == 1.0 else f"(|q| − 1) × {s:.0e} (1)".replace("e+", "e")
+    label = "|q| − 1 (1)" if s == 1.0 else f"(|q| − 1) × {_factor(s)} (1)"
     out["quaternion_norm"] = (Series(qn.path, (label,), qn.colors), (norm - 1.0) * s)
     out["euler"] = (S["euler"], rec.euler(seq))
     out["euler_rate"] = (S["euler_rate"], rec.euler_rate(seq))
@@ -181,11 +215,13 @@ def series_values(trial: Any, rec: Any, *, euler: Any = False, truth: Any = None
         out["euler_integrated"] = (S["euler_integrated"], euler.angles)
         out["euler_attitude_gap"] = (S["euler_attitude_gap"], quat.angle_between(rec.quaternion, euler.quaternion))
     if truth is not None:
-        out["position_error"] = (S["position_error"],
-                                 np.linalg.norm(np.asarray(rec.position) - np.asarray(truth.position), axis=1))
-        out["velocity_error"] = (S["velocity_error"],
-                                 np.linalg.norm(np.asarray(rec.velocity) - np.asarray(truth.velocity), axis=1))
-        out["attitude_error"] = (S["attitude_error"], quat.angle_between(rec.quaternion, truth.quaternion))
+        errors = {
+            "position_error": np.linalg.norm(np.asarray(rec.position) - np.asarray(truth.position), axis=1),
+            "velocity_error": np.linalg.norm(np.asarray(rec.velocity) - np.asarray(truth.velocity), axis=1),
+            "attitude_error": quat.angle_between(rec.quaternion, truth.quaternion),
+        }
+        for key, e in errors.items():  # often 1e-9: scaled, with the factor in the name
+            out[key] = _scaled(S[key], e, tick_scale(e))
     return out
 
 
