@@ -87,7 +87,7 @@ def test_bad_options_are_one_line_and_exit_2(tmp_path, capsys):
     assert main(["metrics", "sled", "--location", "11HEAD0000H3"]) == 2
     assert "--location picks a transducer of an ISO-MME test" in capsys.readouterr().err
     assert main(["metrics", "sled", "-o", str(tmp_path / "x.txt")]) == 2
-    assert "x.txt: unknown output type '.txt' (expected .csv or .mcap)" in capsys.readouterr().err
+    assert "x.txt: unknown output type '.txt' (expected .csv, .mcap)" in capsys.readouterr().err
 
 
 def test_csv_output_carries_the_report_in_its_sidecar_and_reads_back(tmp_path, capsys):

@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
             write(out, rec.trial, rec, initial=rec.initial, euler_seq=args.euler_seq, progress=progress,
                   metadata={"injury": rep})
         else:
-            raise InputError(f"{out}: unknown output type '{out.suffix}' (expected .csv or .mcap)")
+            raise InputError(f"{out}: unknown output type '{out.suffix}' (expected .csv, .mcap)")
         if not (args.quiet or args.json):
             print(f"wrote      {out}")
     return 0

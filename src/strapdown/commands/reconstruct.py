@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -89,10 +90,10 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.output:
-        from ..io.atomic import check_output_path
+    if args.output:  # before the (possibly long) reconstruction, not after it
+        from ..io import check_output
 
-        check_output_path(args.output)  # a bad output path fails before any work
+        check_output(args.output)
     loaded = load_input(args.input, **read_options(args, args.input))
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)

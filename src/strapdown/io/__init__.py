@@ -75,8 +75,22 @@ def read(path: str | Path, **options: Any) -> Loaded:
     return reader_for(fmt)(path, **options)
 
 
+#: File types :func:`write` can produce.
+OUTPUT_SUFFIXES = (".csv", ".mcap")
+
+
+def check_output(path: str | Path) -> Path:
+    """Raise :class:`InputError` now, before any work, if ``path`` cannot be written by :func:`write`."""
+    from .atomic import check_output_path
+
+    path = Path(path)
+    if path.suffix.lower() not in OUTPUT_SUFFIXES:
+        raise InputError(f"{path}: unknown output type '{path.suffix}' (expected {', '.join(OUTPUT_SUFFIXES)})")
+    return check_output_path(path)
+
+
 def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Path:
-    """Write a trial (and its reconstruction ``rec`` if given) to ``.csv`` or ``.mcap``."""
+    """Write a trial (and its reconstruction ``rec`` if given); the type follows the suffix (:data:`OUTPUT_SUFFIXES`)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
@@ -87,4 +101,4 @@ def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Pa
         from .mcap import write_mcap
 
         return write_mcap(path, trial, rec, **options)
-    raise InputError(f"{path}: unknown output type '{suffix}' (expected .csv or .mcap)")
+    raise InputError(f"{path}: unknown output type '{suffix}' (expected {', '.join(OUTPUT_SUFFIXES)})")
