@@ -19,6 +19,8 @@ Quick start::
 """
 
 from . import quaternion, scenarios
+from . import arrays, filters
+from .mount import Mount
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -39,6 +41,9 @@ __all__ = [
     "Loaded",
     "scenarios",
     "quaternion",
+    "arrays",
+    "filters",
+    "Mount",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",
