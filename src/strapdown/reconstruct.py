@@ -20,6 +20,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import attitude, euler, translation
+from . import mount as _mount
 from . import quaternion as quat
 from .aids import detect_rest, gyro_bias as _gyro_bias, level_orientation
 from .sampled import Hermite, node_derivative
@@ -322,6 +323,10 @@ class Reconstruction:
         """Distance to gimbal lock of ``seq`` (rad), (N,): 0 at lock, π/2 farthest."""
         return euler.singularity_distance(self.euler(seq), seq)
 
+    def at_point(self, r) -> "_mount.PointKinematics":
+        """Kinematics of the point ``r`` (body axes, m) of the same rigid body: see :func:`strapdown.mount.point_kinematics`."""
+        return _mount.point_kinematics(self, r)
+
 
 def _vec(name: str, v: Sequence[float], size: int = 3) -> np.ndarray:
     a = np.asarray(v, dtype=float)
@@ -405,6 +410,7 @@ def reconstruct(
     level_from_rest: bool = False,
     start: float | None = None,
     euler_seq: str | None = "ZYX",
+    mount: Any = None,
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -445,6 +451,9 @@ def reconstruct(
         Euler sequence whose angles are computed with the reconstruction
         (Becker's step 3); any other sequence is computed on first request by
         :meth:`Reconstruction.euler`.  None skips it.
+    mount : strapdown.Mount, optional
+        Sensor axes and lever arm: the trial is the sensor's, ``initial`` and the
+        result are the body point's (see :func:`strapdown.mount.body_point_trial`).
 
     Returns
     -------
@@ -462,6 +471,8 @@ def reconstruct(
         raise InputError(f"unknown method {method!r}; choose one of {attitude.METHODS}")
     if euler_seq is not None:
         euler.check_sequence(euler_seq)
+    if mount is not None:
+        trial = _mount.body_point_trial(trial, mount, initial)
     trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
     n = t.shape[0]
