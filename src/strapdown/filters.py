@@ -42,7 +42,7 @@ import numpy as np
 
 from .trial import InputError
 
-__all__ = ["CLASSES", "STANDARDS", "coefficients", "cfc", "response", "corridor"]
+__all__ = ["CLASSES", "STANDARDS", "coefficients", "cfc", "response", "corridor", "cfc_trial", "parse_classes"]
 
 #: The channel frequency classes of ISO 6487 / SAE J211-1 (Hz).
 CLASSES = (60, 180, 600, 1000)
@@ -222,3 +222,56 @@ def corridor(f_hz, cfc: float) -> tuple[np.ndarray, np.ndarray]:
     lower = np.where(f < fh, -0.5, np.where(f <= fn, -1.0 - 3.0 * frac, -4.0 - 24.0 * oct_n))
     lower = np.where(lower < n_db, -np.inf, lower)  # past N the standard sets no lower limit
     return lower, upper
+
+
+#: Trial channels :func:`cfc_trial` filters, by the names used on the command line.
+TRIAL_CHANNELS = {"accel": "accel", "gyro": "gyro", "angacc": "angular_accel"}
+
+
+def cfc_trial(trial, classes: dict, standard: str = "iso6487"):
+    """A copy of ``trial`` with channels CFC-filtered, e.g. ``{"accel": 1000, "angacc": 180}``.
+
+    Parameters
+    ----------
+    trial : Trial
+        Uniformly sampled (CFC filters are defined for a fixed sampling interval).
+    classes : dict
+        Channel (``"accel"``, ``"gyro"``, ``"angacc"``) → CFC class (Hz).  A
+        channel the trial does not have is an error, not silently skipped.
+    standard : {"iso6487", "sae-j211"}
+
+    Returns
+    -------
+    Trial
+        ``meta["cfc"]`` records the classes and the standard.
+    """
+    unknown = sorted(set(classes) - set(TRIAL_CHANNELS))
+    if unknown:
+        raise InputError(f"--cfc: unknown channel(s) {unknown}; use {sorted(TRIAL_CHANNELS)}")
+    if not trial.is_uniform:
+        raise InputError(f"{trial.name or 'trial'}: CFC filtering needs uniform sampling; the time steps vary")
+    changes = {}
+    for key, c in classes.items():
+        field = TRIAL_CHANNELS[key]
+        x = getattr(trial, field)
+        if x is None:
+            raise InputError(f"{trial.name or 'trial'}: --cfc {key}={c}: the trial has no '{field}' channel")
+        changes[field] = cfc(x, (trial.n - 1) / trial.duration, c, standard)  # mean step: exact for uniform t
+    meta = dict(trial.meta, cfc={"classes": {k: int(v) for k, v in classes.items()}, "standard": standard})
+    return trial.with_(meta=meta, **changes)
+
+
+def parse_classes(spec: str) -> dict[str, int]:
+    """``"accel=1000,gyro=180"`` → ``{"accel": 1000, "gyro": 180}`` (InputError on bad syntax)."""
+    out: dict[str, int] = {}
+    for part in filter(None, (p.strip() for p in spec.split(","))):
+        name, sep, value = part.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[name.strip()] = int(value)
+        except ValueError:
+            raise InputError(f"--cfc expects CHANNEL=CLASS[,CHANNEL=CLASS], e.g. accel=1000,angacc=180; got {spec!r}") from None
+        if out[name.strip()] not in CLASSES:
+            raise InputError(f"--cfc {part}: the class must be one of {CLASSES}")
+    return out

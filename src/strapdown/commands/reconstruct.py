@@ -85,13 +85,21 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
 
 
 def run(args: argparse.Namespace) -> int:
-    loaded = load_input(args.input, **read_options(args, args.input))
+    if getattr(args, "array", None):
+        from ..io.array_csv import read_array
+
+        loaded = read_array(args.input, args.array, accel_kind=args.accel_kind)
+    else:
+        loaded = load_input(args.input, **read_options(args, args.input))
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
+    extra = _impact_inputs(args, loaded)
     init, kw = engine_kwargs(args, loaded)
-    rec = reconstruct(loaded.trial, init, **kw)
+    rec = reconstruct(loaded.trial, init, **kw, **extra)
     if not args.quiet:
         print(summary(loaded, rec, args.euler_seq))
+        for line in _impact_lines(loaded, extra):
+            print(line)
     if args.output:
         opts = {"euler_seq": args.euler_seq, "progress": progress_factory(rec.n, args.quiet)}
         if str(args.output).lower().endswith(".mcap"):
@@ -101,6 +109,37 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"wrote      {out}")
     return 0
+
+
+def _impact_inputs(args: argparse.Namespace, loaded) -> dict:
+    """CFC filtering (in place on ``loaded.trial``) and the mount of an array file, as reconstruct() kwargs."""
+    from ..mount import Mount
+
+    if getattr(args, "cfc", None):
+        from ..filters import cfc_trial, parse_classes
+
+        loaded.trial = cfc_trial(loaded.trial, parse_classes(args.cfc), args.cfc_standard)
+    m = loaded.meta.get("mount")
+    if not m:
+        return {}
+    return {"mount": Mount(rotation=m.get("rotation", (1.0, 0.0, 0.0, 0.0)), offset=m.get("offset_m", (0.0, 0.0, 0.0)))}
+
+
+def _impact_lines(loaded, extra: dict) -> list[str]:
+    lines = []
+    arr = loaded.meta.get("array")
+    if arr:
+        res = arr.get("residual_max_m_s2")
+        lines.append(f"array      {len(arr['channels'])} channels from {arr['geometry']}: {arr['solver']}"
+                     + ("" if res is None else f", max residual {res:.3g} m/s^2"))
+    if "mount" in extra:
+        m = extra["mount"]
+        lines.append(f"mount      sensor -> body point: rotation {np.round(m.rotation, 6).tolist()} (wxyz), "
+                     f"offset {m.offset.tolist()} m (body axes); results are the body point's")
+    c = loaded.trial.meta.get("cfc")
+    if c:
+        lines.append(f"filtered   CFC {c['classes']} ({c['standard']})")
+    return lines
 
 
 def register(subparsers) -> None:
@@ -115,4 +154,12 @@ def register(subparsers) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     add_input_options(p)
     add_engine_options(p)
+    g = p.add_argument_group("impact inputs")
+    g.add_argument("--array", default=None, metavar="GEOMETRY.json",
+                   help="IN is an accelerometer-array CSV; this JSON gives positions, axes and channel names "
+                   "(and optionally the mount to the body point)")
+    g.add_argument("--cfc", default=None, metavar="accel=1000,gyro=180,angacc=180",
+                   help="CFC-filter channels before reconstructing (ISO 6487 / SAE J211 classes 60, 180, 600, 1000)")
+    g.add_argument("--cfc-standard", default="iso6487", choices=("iso6487", "sae-j211"),
+                   help="design constant of the CFC filter (default iso6487)")
     p.set_defaults(func=run)

@@ -15,7 +15,7 @@ from typing import Any
 from .. import scenarios
 from ..trial import InputError
 
-__all__ = ["register", "run", "synthesize", "RECORDINGS"]
+__all__ = ["register", "run", "synthesize", "RECORDINGS", "synthesize_array", "ARRAY_RECORDINGS"]
 
 #: The shipped recordings: file name → (scenario, parameters).  Small on purpose (< 5 MB each).
 RECORDINGS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -23,6 +23,46 @@ RECORDINGS: dict[str, tuple[str, dict[str, Any]]] = {
     "tumble.mcap": ("tumble", {}),  # gimbal-lock teaching case, 100 Hz, 3 s
     "coning.mcap": ("coning", {}),  # classical coning benchmark, 100 Hz, 10 s
 }
+
+
+#: Shipped accelerometer-array recordings (CSV + geometry JSON beside it): file name → (scenario, parameters).
+ARRAY_RECORDINGS: dict[str, tuple[str, dict[str, Any]]] = {
+    "sled_array.csv": ("sled_array", {}),  # nine-accelerometer array on the sled head, 10 kHz, 0.3 s
+}
+
+
+def synthesize_array(name: str, output: str | Path, **params: Any) -> Path:
+    """Write an array scenario's exact sensor readings and truth to ``output`` (.csv) and its geometry JSON.
+
+    The JSON beside it (same name, ``.json``) holds the geometry, the mount
+    (array origin → head CG), the head CG's initial state, gravity and the
+    command that made it.  ``strapdown reconstruct OUT.csv --array OUT.json``
+    reduces and reconstructs it.
+    """
+    from ..io.array_csv import write_array
+
+    try:
+        sc = scenarios.get(name, **params)
+    except KeyError as exc:
+        raise InputError(str(exc.args[0])) from None
+    except TypeError as exc:
+        raise InputError(f"scenario {name!r}: {exc}") from None
+    if "array" not in sc.params:
+        raise InputError(f"scenario {name!r} has no accelerometer array: synth writes MCAP for it; "
+                         "give an output ending in .mcap")
+    geo, y = scenarios.array_readings(sc)
+    init = sc.initial
+    spec = {
+        "accel_kind": sc.trial.accel_kind,
+        "mount": sc.params["mount"],
+        "initial": {"position": init.position.tolist(), "velocity": init.velocity.tolist(),
+                    "orientation": init.orientation.tolist(), "angular_velocity": init.angular_velocity.tolist()},
+        "gravity_m_s2": sc.gravity.tolist(),
+        "description": sc.description,
+        "scenario": {"name": sc.name, "command": f"strapdown synth {sc.name} -o {Path(output).name}" + "".join(
+            f" --param {k}={v}" for k, v in sorted(params.items()))},
+    }
+    return write_array(output, sc.trial.time, geo, y, truth=sc.truth, spec=spec)[0]
 
 
 def _value(text: str) -> Any:
@@ -84,8 +124,13 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None:
         params["duration_s"] = args.duration
     out = Path(args.output)
+    if out.suffix.lower() == ".csv":  # accelerometer-array scenarios: channels CSV + geometry JSON
+        path = synthesize_array(args.scenario, out, **params)
+        if not args.quiet:
+            print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB) and {path.with_suffix('.json')}")
+        return 0
     if out.suffix.lower() != ".mcap":
-        raise InputError(f"{out}: synth writes MCAP; give an output ending in .mcap")
+        raise InputError(f"{out}: synth writes MCAP (or, for array scenarios, CSV); give an output ending in .mcap")
     path = synthesize(args.scenario, out, method=args.method, euler_seq=args.euler_seq,
                       progress=False if args.quiet else "auto", **params)
     if not args.quiet:
@@ -102,7 +147,8 @@ def register(subparsers) -> None:
     )
     p.add_argument("scenario", choices=scenarios.NAMES, metavar="SCENARIO",
                    help="one of: " + ", ".join(scenarios.NAMES))
-    p.add_argument("-o", "--output", required=True, metavar="FILE.mcap", help="output file")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.mcap",
+                   help="output file (.mcap; .csv + .json geometry for array scenarios such as sled_array)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ", help="sample rate (Hz)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="duration (s)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
