@@ -25,6 +25,10 @@ def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
     if not path.exists():
         raise InputError(f"{path}: no such file")
     suffix = path.suffix.lower()
+    if suffix in (".mme", ".zip") or path.is_dir():
+        from ..io.isomme import info_isomme
+
+        return info_isomme(path)
     if suffix == ".mcap":
         from ..io.mcap import info_mcap
 
@@ -59,6 +63,10 @@ def _rate_line(tm: dict[str, Any]) -> str:
 
 def format_text(d: dict[str, Any]) -> str:
     """The human-readable form of :func:`describe`'s result."""
+    if d["format"] == "iso-mme":
+        from ..io.isomme import format_info
+
+        return format_info(d)
     lines = [f"{d['path']} ({d['format'].upper()})"]
     if d["format"] == "mcap":
         lines.append(f"profile {d.get('profile')!r}, written by {d.get('library')!r}")
@@ -103,7 +111,7 @@ def register(subparsers) -> None:
         description="Describe a CSV or MCAP file: channels or topics, message types, counts, sample rate, "
         "duration, jitter, gaps and metadata.",
     )
-    p.add_argument("file", metavar="FILE", help=".mcap or .csv file")
+    p.add_argument("file", metavar="FILE", help=".mcap or .csv file, or an ISO-MME test (.mme, its folder, .zip)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--units", default=None, metavar="Q=UNIT[,Q=UNIT]", help="CSV: units of columns without any")
     p.set_defaults(func=run)

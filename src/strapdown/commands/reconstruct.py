@@ -90,7 +90,10 @@ def run(args: argparse.Namespace) -> int:
 
         loaded = read_array(args.input, args.array, accel_kind=args.accel_kind)
     else:
-        loaded = load_input(args.input, **read_options(args, args.input))
+        opts = read_options(args, args.input)
+        if getattr(args, "location", None):  # ISO-MME: which transducer
+            opts["location"] = args.location
+        loaded = load_input(args.input, **opts)
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
     extra = _impact_inputs(args, loaded)
@@ -160,6 +163,8 @@ def register(subparsers) -> None:
                    "(and optionally the mount to the body point)")
     g.add_argument("--cfc", default=None, metavar="accel=1000,gyro=180,angacc=180",
                    help="CFC-filter channels before reconstructing (ISO 6487 / SAE J211 classes 60, 180, 600, 1000)")
+    g.add_argument("--location", default=None, metavar="CODE12",
+                   help="ISO-MME: the transducer, first 12 characters of its channel codes, e.g. 11HEAD0000H3")
     g.add_argument("--cfc-standard", default="iso6487", choices=("iso6487", "sae-j211"),
                    help="design constant of the CFC filter (default iso6487)")
     p.set_defaults(func=run)

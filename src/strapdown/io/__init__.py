@@ -50,6 +50,10 @@ def read(path: str | Path, **options: Any) -> Loaded:
     if not path.exists():
         raise InputError(f"{path}: no such file")
     suffix = path.suffix.lower()
+    if suffix in (".mme", ".zip") or path.is_dir():  # ISO-MME test: its .mme, the folder, or a zip of it
+        from .isomme import read_isomme
+
+        return read_isomme(path, **options)
     if suffix == ".csv":
         from .csv import read_csv
 
