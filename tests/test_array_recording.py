@@ -163,3 +163,15 @@ def test_cli_cfc_filters_the_named_channels(capsys):
     rate = (sc.trial.n - 1) / sc.trial.duration
     np.testing.assert_array_equal(tr.gyro, sd.filters.cfc(sc.trial.gyro, rate, 180))
     np.testing.assert_array_equal(tr.accel, sd.filters.cfc(sc.trial.accel, rate, 1000))
+
+
+def test_scenario_name_and_its_mcap_are_reconstructed_at_the_head_cg(tmp_path, capsys):
+    # The sled_array trial is the array origin's; its params carry the mount, which the CLI applies.
+    assert main(["reconstruct", "sled_array"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("vs truth"))
+    nums = [float(w) for w in line.replace(",", " ").split() if w[0].isdigit()]
+    assert nums[0] <= 1e-6 and nums[1] <= 1e-6, line
+    out = tmp_path / "sa.mcap"
+    assert main(["synth", "sled_array", "-o", str(out), "-q"]) == 0
+    got = sd.read(out)
+    assert np.linalg.norm(got.derived["position"] - got.truth.position, axis=1).max() <= 1e-6

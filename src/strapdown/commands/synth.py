@@ -100,7 +100,12 @@ def synthesize(name: str, output: str | Path, method: str = "magnus4", euler_seq
         raise InputError(str(exc.args[0])) from None
     except TypeError as exc:
         raise InputError(f"scenario {name!r}: {exc}") from None
-    rec = reconstruct(sc.trial, sc.initial, method=method, gravity=sc.gravity)
+    mount = None
+    if "mount" in sc.params:  # array scenarios: the trial is the array origin's, truth the body point's
+        from ..mount import Mount
+
+        mount = Mount(rotation=sc.params["mount"]["rotation"], offset=sc.params["mount"]["offset_m"])
+    rec = reconstruct(sc.trial, sc.initial, method=method, gravity=sc.gravity, mount=mount)
     meta = {
         "source": f"scenario:{sc.name}",
         "scenario": {"name": sc.name, "params": sc.params, "description": sc.description,
