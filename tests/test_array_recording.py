@@ -175,3 +175,15 @@ def test_scenario_name_and_its_mcap_are_reconstructed_at_the_head_cg(tmp_path, c
     assert main(["synth", "sled_array", "-o", str(out), "-q"]) == 0
     got = sd.read(out)
     assert np.linalg.norm(got.derived["position"] - got.truth.position, axis=1).max() <= 1e-6
+
+
+def test_sled_array_trial_is_the_closed_form_motion_of_the_array_origin():
+    # An array origin h straight above the CG moves like the head of a sled with a neck longer by h.
+    h = 0.09
+    sc = sd.scenarios.get("sled_array", rate_hz=2000.0, array_offset_m=(0.0, 0.0, h))
+    far = sd.scenarios.get("sled", rate_hz=2000.0, neck_length_m=0.1 + h)
+    np.testing.assert_allclose(sc.trial.accel, far.trial.accel, rtol=0, atol=1e-12 * np.abs(far.trial.accel).max())
+    np.testing.assert_array_equal(sc.trial.angular_accel, far.truth.angular_acceleration_body)
+    assert sc.trial.gyro is None and sc.initial.angular_velocity is not None
+    geo, y = sd.scenarios.array_readings(sc)
+    assert geo.channels == sd.arrays.NINE_CHANNELS and y.shape == (sc.trial.n, 9)
