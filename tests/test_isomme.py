@@ -11,7 +11,8 @@ import pytest
 
 import strapdown as sd
 from strapdown.cli import main
-from strapdown.io.isomme import read_isomme, write_isomme
+import strapdown.io.isomme  # noqa: F401  (sd.io.isomme below)
+from strapdown.io.isomme import write_isomme
 
 G0 = 9.80665
 LOC = "11HEAD0000H3"
@@ -180,3 +181,28 @@ def test_folder_without_mme_is_an_error(tmp_path):
     with pytest.raises(sd.InputError, match="expected one .mme file"):
         sd.read(tmp_path / "empty")
     shutil.rmtree(tmp_path / "empty")
+
+
+def test_write_and_read_back_a_trial_with_derived_channels(tmp_path, scenario):
+    rec = sd.reconstruct(scenario.trial, scenario.initial)
+    (tmp_path / "out").mkdir()
+    out = sd.write(tmp_path / "out" / "R1.mme", scenario.trial, rec)
+    got = sd.read(out, location=LOC, accel_kind="kinematic")
+    np.testing.assert_array_equal(got.trial.accel, scenario.trial.accel)
+    np.testing.assert_array_equal(got.trial.gyro, scenario.trial.gyro)
+    np.testing.assert_allclose(got.trial.time, scenario.trial.time, rtol=0, atol=1e-15)
+    info = sd.io.isomme.info_isomme(out)
+    codes = {e["code"] for e in info["locations"][LOC]}
+    assert {f"{LOC}DSX0", f"{LOC}VEZ0", f"{LOC}ANY0"} <= codes
+    ds = next(c for c in sd.io.isomme._channels(sd.io.isomme._Source(out)) if c.code == f"{LOC}DSX0")
+    np.testing.assert_array_equal(sd.io.isomme._values(ds), rec.position[:, 0])
+    assert ds.header["reference system"] == "global" and ds.header["data source"] == "calculated"
+    an = next(c for c in sd.io.isomme._channels(sd.io.isomme._Source(out)) if c.code == f"{LOC}ANY0")
+    np.testing.assert_array_equal(sd.io.isomme._values(an), rec.euler("ZYX")[:, 1])  # pitch
+
+
+def test_writer_refuses_irregular_time(tmp_path, scenario):
+    t = scenario.trial.time.copy()
+    t[5] += 1e-5
+    with pytest.raises(sd.InputError, match="sampling interval"):
+        sd.write(tmp_path / "x.mme", scenario.trial.with_(time=t))

@@ -69,6 +69,10 @@ def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Pa
     """Write a trial (and its reconstruction ``rec`` if given) to ``.csv`` or ``.mcap``."""
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix == ".mme":  # ISO-MME test folder: the .mme header and Channel/ beside it
+        from .isomme import write_isomme_trial
+
+        return write_isomme_trial(path, trial, rec, **options)
     if suffix == ".csv":
         from .csv import write_csv
 

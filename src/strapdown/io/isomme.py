@@ -40,7 +40,7 @@ import numpy as np
 from ..trial import ACCEL_KINDS, InitialState, InputError, Trial
 from . import Loaded
 
-__all__ = ["read_isomme", "info_isomme", "format_info", "write_isomme", "UNITS"]
+__all__ = ["read_isomme", "info_isomme", "format_info", "write_isomme", "write_isomme_trial", "UNITS"]
 
 G0 = 9.80665
 #: normalised unit → (physical dimension, factor to SI)
@@ -317,7 +317,7 @@ def write_isomme(folder: str | Path, test_number: str, channels: list[dict[str, 
     """Write an ISO-MME test folder (``folder/test_number.mme`` + ``Channel/``) and return the .mme path.
 
     Each channel dict: ``code`` (16 characters), ``values`` (N,), ``unit``,
-    ``first_s``, ``interval_s``, optional ``name``.  Values are written with
+    ``first_s``, ``interval_s``, optional ``name`` and ``header`` (more ``Name :value`` fields).  Values are written with
     17 significant digits, so they read back exactly.
     """
     folder = Path(folder)
@@ -335,8 +335,52 @@ def write_isomme(folder: str | Path, test_number: str, channels: list[dict[str, 
         hdr = {"Channel code": code, "Name of the channel": c.get("name", code), "Location": code[:12],
                "Dimension": code[12:14], "Direction": code[14], "Unit": c["unit"],
                "Time of first sample": repr(float(c["first_s"])), "Sampling interval": repr(float(c["interval_s"])),
-               "Number of samples": str(v.shape[0]), "Data status": "ok"}
+               "Number of samples": str(v.shape[0]), "Data status": "ok", **c.get("header", {})}
         body = "".join(f"{k:<28}:{x}\n" for k, x in hdr.items()) + "".join(f"{x!r}\n" for x in v.tolist())
         (folder / "Channel" / f"{test_number}.{i:03d}").write_text(body, encoding="utf-8")
     (folder / "Channel" / f"{test_number}.chn").write_text("\n".join(chn) + "\n", encoding="utf-8")
     return mme
+
+
+def write_isomme_trial(path: str | Path, trial: Trial, rec: Any = None, *, location: str = "11HEAD0000H3",
+                       euler_seq: str = "ZYX", **_: Any) -> Path:
+    """Write a trial (and its reconstruction) as an ISO-MME test: ``path`` is the ``.mme`` file.
+
+    Channels, all at ``location`` (12 characters) with filter class ``0``:
+    raw ``AC`` (m/s**2), ``AV`` (rad/s), ``AA`` (rad/s**2) in body axes
+    (``Reference system: local``); with ``rec`` the derived inertial ``DS``
+    position (m) and ``VE`` velocity (m/s) (``Reference system: global``,
+    ``Data source: calculated``) and the Euler angles of ``euler_seq`` as
+    ``AN`` (rad; X, Y, Z = third, second, first angle of a Z-Y-X sequence,
+    i.e. roll, pitch, yaw).  Needs uniform sampling (ISO-MME stores one
+    sampling interval).  :func:`read_isomme` reads the raw channels back exactly.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".mme":
+        raise InputError(f"{path}: an ISO-MME test is written as its .mme file")
+    if len(location) != 12:
+        raise InputError(f"ISO-MME location must have 12 characters, got {location!r}")
+    if not trial.is_uniform:
+        raise InputError(f"{path}: ISO-MME stores one sampling interval; the trial's time steps vary")
+    t0, dt = float(trial.time[0]), trial.duration / (trial.n - 1)
+    chans: list[dict[str, Any]] = []
+
+    def add(dim, values, unit, name, derived=False, axes="XYZ"):
+        for j, a in enumerate(axes):
+            hdr = {"Reference system": "global" if derived else "local",
+                   "Data source": "calculated" if derived else "transducer"}
+            chans.append(dict(code=f"{location}{dim}{a}0", values=values[:, j], unit=unit, name=f"{name} {a}",
+                              first_s=t0, interval_s=dt, header=hdr))
+
+    add("AC", trial.accel, "m/s**2", f"acceleration ({trial.accel_kind})")
+    if trial.gyro is not None:
+        add("AV", trial.gyro, "rad/s", "angular velocity")
+    if trial.angular_accel is not None:
+        add("AA", trial.angular_accel, "rad/s**2", "angular acceleration")
+    if rec is not None:
+        add("DS", rec.position, "m", "position (inertial)", True)
+        add("VE", rec.velocity, "m/s", "velocity (inertial)", True)
+        if euler_seq.upper() == "ZYX":
+            add("AN", rec.euler("ZYX")[:, ::-1], "rad", "Euler ZYX angle (roll, pitch, yaw)", True)
+    return write_isomme(path.parent, path.stem, chans, header={"Test object": trial.name or "strapdown trial",
+                                                               "Comments": "written by strapdown"})
