@@ -206,3 +206,10 @@ def test_writer_refuses_irregular_time(tmp_path, scenario):
     t[5] += 1e-5
     with pytest.raises(sd.InputError, match="sampling interval"):
         sd.write(tmp_path / "x.mme", scenario.trial.with_(time=t))
+
+
+def test_channel_code_from_the_chn_list_when_the_channel_file_has_none(test_dir, scenario):
+    # Some writers leave "Channel code :NOVALUE" and name the channel only in the .chn list.
+    _rewrite(test_dir, 1, lambda s: s.replace(f"Channel code                :{LOC}ACX0", "Channel code                :NOVALUE"))
+    got = sd.read(test_dir, location=LOC)
+    np.testing.assert_array_equal(got.trial.accel, expected(scenario)[1])

@@ -87,7 +87,8 @@ class _Source:
             if len(mmes) != 1:
                 raise InputError(f"{path}: expected one .mme file in the test folder, found {len(mmes)}")
             self.mme = mmes[0]
-            self.names = [str(p.relative_to(path)) for p in path.rglob("*") if p.is_file()]
+            chan = [d for d in path.iterdir() if d.is_dir() and d.name.lower() == "channel"]
+            self.names = [mmes[0].name] + [str(p.relative_to(path)) for d in chan for p in d.iterdir() if p.is_file()]
             self.root = path
         elif path.suffix.lower() == ".zip":
             try:
@@ -103,7 +104,9 @@ class _Source:
         else:
             self.mme = path
             self.root = path.parent
-            self.names = [str(p.relative_to(self.root)) for p in self.root.rglob("*") if p.is_file()]
+            # Only the Channel folder beside the .mme: the folder itself may hold anything.
+            chan = [d for d in self.root.iterdir() if d.is_dir() and d.name.lower() == "channel"]
+            self.names = [path.name] + [str(p.relative_to(self.root)) for d in chan for p in d.iterdir() if p.is_file()]
         mme_name = self.mme if isinstance(self.mme, str) else str(Path(self.mme).relative_to(self.root))
         base = mme_name.replace("\\", "/").rsplit("/", 1)
         self.prefix = base[0] + "/" if len(base) == 2 else ""
@@ -155,7 +158,7 @@ def _channels(src: _Source) -> list[_Channel]:
     for n in src.channel_files():
         hdr, lines, start = _header(src.text(n))
         ch = _Channel(src.where(n), hdr, lines, start)
-        if not ch.code:
+        if not ch.code or ch.code.upper() == "NOVALUE":
             ch.header["channel code"] = chn_names.get(int(n[-3:]), "")
         out.append(ch)
     return out
