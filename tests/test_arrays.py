@@ -177,3 +177,15 @@ def test_axes_are_normalised():
     g = sd.arrays.Geometry([[0, 0, 0]], [[0, 3, 4]])
     np.testing.assert_allclose(g.axes, [[0, 0.6, 0.8]])
     assert arrays.Geometry([[0, 0, 0]], [[1, 0, 0]]).channels == ("s0",)
+
+
+def test_nan_far_into_the_record_names_its_sample_and_gyro_nan_too():
+    g = sd.arrays.nine_accelerometer(0.05, 0.05, 0.05)
+    y = np.zeros((100_000, 9))
+    y[70_001, 8] = np.inf  # in a later block of the solver's blockwise pass
+    with pytest.raises(sd.InputError, match=r"channel 'a3y' has inf at sample 70001"):
+        sd.arrays.solve(g, y)
+    w = np.zeros((100_000, 3))
+    w[99_999, 2] = np.nan
+    with pytest.raises(sd.InputError, match=r"channel 'gyr_z' has NaN at sample 99999"):
+        sd.arrays.solve(g, np.zeros((100_000, 9)), gyro=w)

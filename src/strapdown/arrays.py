@@ -184,7 +184,7 @@ class ArraySolution:
 
     Attributes
     ----------
-    angular_acceleration : (N, 3) rad/s², body axes
+    angular_acceleration : (N, 3) rad/s², body axes (a column view of one (N, 6) result)
     accel : (N, 3) m/s², acceleration of the array origin, body axes, same kind as the readings
     residual : (N,) m/s² or None
         RMS over the sensors of the least-squares misfit, when the array has more
@@ -296,42 +296,46 @@ def solve(geometry: Geometry, readings, gyro=None, *, source: str | None = None)
     y = np.asarray(readings, dtype=float)
     if y.ndim != 2 or y.shape[1] != geometry.k:
         raise InputError(f"{where}array readings must have shape (N, {geometry.k}), got {y.shape}")
-    _check_finite(y, geometry.channels, where)
     w = None
     if gyro is not None:
         w = np.asarray(gyro, dtype=float)
         if w.shape != (y.shape[0], 3):
             raise InputError(f"{where}gyro must have shape ({y.shape[0]}, 3), got {w.shape}")
-        _check_finite(w, ("gyr_x", "gyr_y", "gyr_z"), where)
     G, redundant, q_pinv = _gain(geometry, w is not None)
     n = y.shape[0]
     # One pass over row blocks, every product with at most 6 columns: a single 1e6-row product,
     # or any with 8 or more columns, makes OpenBLAS start its threads, which on this shared
-    # two-core machine measured 10–50× slower than these blocks on one thread.
-    ga, gx = np.ascontiguousarray(G[3:].T), np.ascontiguousarray(G[:3].T)
+    # two-core machine measured 10–50× slower than blocks of 8192 rows on one thread.  The NaN check
+    # runs on each block while it is in cache.
+    gt = np.ascontiguousarray(G.T)
     qt = np.ascontiguousarray(geometry.centripetal_matrix().T)
     at = np.ascontiguousarray(geometry.linear_matrix().T)
     qpt = None if q_pinv is None else np.ascontiguousarray(q_pinv.T)
-    alpha, acc = np.empty((n, 3)), np.empty((n, 3))
+    out = np.empty((n, 6))  # (a_O, α) per sample
     residual = np.empty(n) if redundant else None
     for s in range(0, n, _CHUNK):
         blk = slice(s, s + _CHUNK)
         yb = y[blk]
+        if not np.isfinite(yb).all():
+            _check_finite(yb, geometry.channels, where, s)
         if w is not None:
-            yb = yb - np.dot(_products(w[blk]), qt)
-        np.dot(yb, ga, out=alpha[blk])
-        np.dot(yb, gx, out=acc[blk])
+            wb = w[blk]
+            if not np.isfinite(wb).all():
+                _check_finite(wb, ("gyr_x", "gyr_y", "gyr_z"), where, s)
+            yb = yb - np.dot(_products(wb), qt)
+        ob = out[blk]
+        np.dot(yb, gt, out=ob)
         if residual is not None:
             # e = P (y − A x): the misfit with the unknown centripetal part Q W projected out.
-            e = yb - np.dot(np.hstack([acc[blk], alpha[blk]]), at)
+            e = yb - np.dot(ob, at)
             if qpt is not None:
                 e -= np.dot(np.dot(e, qpt), qt)
             e *= e
             np.sqrt(e.sum(axis=1) / geometry.k, out=residual[blk])
-    return ArraySolution(alpha, acc, residual, G)
+    return ArraySolution(out[:, 3:], out[:, :3], residual, G)
 
 
-_CHUNK = 16384  # rows per block
+_CHUNK = 8192  # rows per block: 32768 already made OpenBLAS go multi-threaded (1.1 s) here
 
 
 def _products(w: np.ndarray) -> np.ndarray:
@@ -340,8 +344,10 @@ def _products(w: np.ndarray) -> np.ndarray:
                      w[:, 1] * w[:, 2]], axis=1)
 
 
-def _check_finite(a: np.ndarray, names: Sequence[str], where: str) -> None:
+def _check_finite(a: np.ndarray, names: Sequence[str], where: str, first: int = 0) -> None:
+    """Raise at the first NaN/inf of ``a`` (rows are samples ``first``, ``first + 1``, …)."""
     bad = ~np.isfinite(a)
     if bad.any():
         i, j = (int(v) for v in np.argwhere(bad)[0])
-        raise InputError(f"{where}channel '{names[j]}' has {'NaN' if np.isnan(a[i, j]) else 'inf'} at sample {i}")
+        what = "NaN" if np.isnan(a[i, j]) else "inf"
+        raise InputError(f"{where}channel '{names[j]}' has {what} at sample {first + i}")
