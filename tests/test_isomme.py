@@ -174,6 +174,11 @@ def test_cli_reconstruct_an_mme_location(test_dir, capsys):
     assert main(["reconstruct", str(test_dir), "--location", LOC]) == 0
     out = capsys.readouterr().out
     assert "accel (kinematic), gyro, angular accel" in out and "3001 samples" in out
+    assert "accel kind kinematic: default (ISO-MME data are zeroed before the test: kinematic)" in out
+    assert main(["reconstruct", str(test_dir), "--location", LOC, "--accel-kind", "specific_force",
+                 "--cfc", "accel=1000,angacc=180"]) == 0
+    out = capsys.readouterr().out
+    assert "accel kind specific_force: option" in out and "filtered   CFC" in out
 
 
 def test_folder_without_mme_is_an_error(tmp_path):

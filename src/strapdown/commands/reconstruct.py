@@ -93,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
         opts = read_options(args, args.input)
         if getattr(args, "location", None):  # ISO-MME: which transducer
             opts["location"] = args.location
+        if args.accel_kind and "location" in opts:  # ISO-MME: the reader records where the kind came from
+            opts["accel_kind"] = args.accel_kind
         loaded = load_input(args.input, **opts)
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
@@ -139,6 +141,8 @@ def _impact_lines(loaded, extra: dict) -> list[str]:
         m = extra["mount"]
         lines.append(f"mount      sensor -> body point: rotation {np.round(m.rotation, 6).tolist()} (wxyz), "
                      f"offset {m.offset.tolist()} m (body axes); results are the body point's")
+    if loaded.meta.get("accel_kind_source"):
+        lines.append(f"accel kind {loaded.trial.accel_kind}: {loaded.meta['accel_kind_source']}")
     c = loaded.trial.meta.get("cfc")
     if c:
         lines.append(f"filtered   CFC {c['classes']} ({c['standard']})")
