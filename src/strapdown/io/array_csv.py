@@ -79,6 +79,7 @@ def _columns(header: str, src: str) -> dict[str, tuple[int, str | None]]:
     out: dict[str, tuple[int, str | None]] = {}
     for i, cell in enumerate(header.rstrip("\r\n").split(",")):
         m = _HEADER.match(cell)
+        assert m is not None  # the pattern matches every string
         name = m.group("name")
         if name in out:
             raise InputError(f"{src}: column {i + 1} '{cell.strip()}' repeats '{name}'")
@@ -210,5 +211,5 @@ def write_array(path: str | Path, time: np.ndarray, geometry: Geometry, readings
     jpath = path.with_suffix(".json")
     for target, text in ((path, buf.getvalue()), (jpath, json.dumps(doc, indent=2) + "\n")):
         with atomic_output(target, "w") as (_, fh):
-            fh.write(text)
+            fh.write(text)  # type: ignore[attr-defined]
     return path, jpath

@@ -81,16 +81,9 @@ class _Source:
 
     def __init__(self, path: Path):
         self.path = path
-        self.zip = None
-        if path.is_dir():
-            mmes = sorted(p for p in path.iterdir() if p.suffix.lower() == ".mme")
-            if len(mmes) != 1:
-                raise InputError(f"{path}: expected one .mme file in the test folder, found {len(mmes)}")
-            self.mme = mmes[0]
-            chan = [d for d in path.iterdir() if d.is_dir() and d.name.lower() == "channel"]
-            self.names = [mmes[0].name] + [str(p.relative_to(path)) for d in chan for p in d.iterdir() if p.is_file()]
-            self.root = path
-        elif path.suffix.lower() == ".zip":
+        self.zip: zipfile.ZipFile | None = None
+        self.root: Path | None
+        if path.suffix.lower() == ".zip" and not path.is_dir():
             try:
                 self.zip = zipfile.ZipFile(path)
             except zipfile.BadZipFile as exc:
@@ -98,22 +91,39 @@ class _Source:
             self.names = [n for n in self.zip.namelist() if not n.endswith("/")]
             mmes = [n for n in self.names if n.lower().endswith(".mme")]
             if len(mmes) != 1:
+                self.close()
                 raise InputError(f"{path}: expected one .mme file in the zip, found {len(mmes)}")
-            self.mme = mmes[0]
+            self.mme_name = mmes[0]
             self.root = None
         else:
-            self.mme = path
-            self.root = path.parent
+            if path.is_dir():
+                found = sorted(p for p in path.iterdir() if p.suffix.lower() == ".mme")
+                if len(found) != 1:
+                    raise InputError(f"{path}: expected one .mme file in the test folder, found {len(found)}")
+                mme = found[0]
+            else:
+                mme = path
+            root = mme.parent
             # Only the Channel folder beside the .mme: the folder itself may hold anything.
-            chan = [d for d in self.root.iterdir() if d.is_dir() and d.name.lower() == "channel"]
-            self.names = [path.name] + [str(p.relative_to(self.root)) for d in chan for p in d.iterdir() if p.is_file()]
-        mme_name = self.mme if isinstance(self.mme, str) else str(Path(self.mme).relative_to(self.root))
-        base = mme_name.replace("\\", "/").rsplit("/", 1)
+            chan = [d for d in root.iterdir() if d.is_dir() and d.name.lower() == "channel"]
+            self.names = [mme.name] + [str(p.relative_to(root)) for d in chan for p in d.iterdir() if p.is_file()]
+            self.mme_name = mme.name
+            self.root = root
+        base = self.mme_name.replace("\\", "/").rsplit("/", 1)
         self.prefix = base[0] + "/" if len(base) == 2 else ""
-        self.mme_name = mme_name
+
+    def close(self) -> None:
+        if self.zip is not None:
+            self.zip.close()
+
+    def __enter__(self) -> "_Source":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
     def text(self, name: str) -> str:
-        raw = self.zip.read(name) if self.zip is not None else (self.root / name).read_bytes()
+        raw = self.zip.read(name) if self.zip is not None else (Path(str(self.root)) / name).read_bytes()
         for enc in ("utf-8-sig", "cp1252", "latin-1"):
             try:
                 return raw.decode(enc)
@@ -122,7 +132,7 @@ class _Source:
         return raw.decode("latin-1", "replace")  # pragma: no cover - latin-1 decodes every byte
 
     def where(self, name: str) -> str:
-        return f"{self.path}!{name}" if self.zip is not None else str((self.root / name))
+        return f"{self.path}!{name}" if self.zip is not None else str(Path(str(self.root)) / name)
 
     def channel_files(self) -> list[str]:
         pat = re.compile(re.escape(self.prefix) + r"channel/[^/]+\.\d{3}$", re.IGNORECASE)
@@ -217,9 +227,10 @@ def read_isomme(path: str | Path, *, location: str | None = None, accel_kind: st
     path = Path(path)
     if accel_kind not in ACCEL_KINDS:
         raise InputError(f"{path}: accel_kind must be one of {ACCEL_KINDS}, got {accel_kind!r}")
-    src = _Source(path)
-    test, _, _ = _header(src.text(src.mme_name))
-    chans = _channels(src)
+    with _Source(path) as src:
+        test, _, _ = _header(src.text(src.mme_name))
+        chans = _channels(src)
+        mme_stem = Path(src.mme_name).stem
     inertial = [c for c in chans if len(c.code) == 16 and c.code[12:14] in _DIMS and c.code[14] in "XYZ"]
     locs = sorted({c.code[:12] for c in inertial if c.code[12:14] == "AC"})
     if location is None:
@@ -270,7 +281,7 @@ def read_isomme(path: str | Path, *, location: str | None = None, accel_kind: st
             units[c.code] = unit
         data[_DIMS[dim]] = np.column_stack(cols)
     time = t0 + dt * np.arange(n)
-    name = f"{Path(src.mme_name).stem}:{location}"
+    name = f"{mme_stem}:{location}"
     trial = Trial(time, data["accel"], gyro=data.get("gyro"), angular_accel=data.get("angular_accel"),
                   accel_kind=accel_kind, name=name, meta={"source": str(path), "location": location})
     meta: dict[str, Any] = {
@@ -287,10 +298,11 @@ def read_isomme(path: str | Path, *, location: str | None = None, accel_kind: st
 def info_isomme(path: str | Path) -> dict[str, Any]:
     """What an ISO-MME test holds: header, and per location its channels (code, name, unit, samples, time base)."""
     path = Path(path)
-    src = _Source(path)
-    test, _, _ = _header(src.text(src.mme_name))
+    with _Source(path) as src:
+        test, _, _ = _header(src.text(src.mme_name))
+        chans = _channels(src)
     locations: dict[str, list[dict[str, Any]]] = {}
-    for c in _channels(src):
+    for c in chans:
         loc = c.code[:12] if len(c.code) == 16 else (c.code or "?")
         entry = {"code": c.code, "name": c.header.get("name of the channel", ""), "unit": c.header.get("unit", ""),
                  "samples": c.header.get("number of samples", ""), "first_s": c.header.get("time of first sample", ""),
