@@ -149,3 +149,20 @@ def test_rec_at_point_delegates_and_zero_is_the_body_point():
     q = point_kinematics(rec, (0.0, 0.0, 0.05))
     np.testing.assert_array_equal(p.position, q.position)
     np.testing.assert_array_equal(p.accel_body, q.accel_body)
+
+
+@pytest.mark.shared_data
+def test_mount_and_at_point_invert_each_other_on_a_measured_head_impact(shared_data):
+    # Stanford impact 1: ω, α and CG acceleration as measured (10 kHz, peaks 53 rad/s, 3.7 krad/s², 48 g).
+    loaded = sd.read(shared_data / "stanford_impacts" / "impact_1.csv", accel_kind="kinematic")
+    tr = loaded.trial
+    init = sd.InitialState(angular_velocity=tr.gyro[0])
+    rec = sd.reconstruct(tr, init)
+    r = np.array([0.07, 0.0, -0.05])  # a mouthguard: forward of and below the CG
+    guard = tr.with_(accel=rec.at_point(r).accel_body)  # what an accelerometer there reads
+    assert np.abs(guard.accel - tr.accel).max() > 50.0  # the lever arm matters (m/s²)
+    back = sd.reconstruct(guard, init, mount=sd.Mount(offset=r))
+    scale = np.abs(tr.accel).max()
+    np.testing.assert_allclose(back.trial.accel, tr.accel, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(back.position, rec.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back.quaternion, rec.quaternion, rtol=0, atol=1e-15)
