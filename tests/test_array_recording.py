@@ -135,7 +135,8 @@ def test_collinear_geometry_file_names_the_missing_direction(tmp_path, capsys):
     _, csv, js = _write(tmp_path, geo_changes={"positions_m": pos})
     assert main(["reconstruct", str(csv), "--array", str(js)]) == 2
     err = capsys.readouterr().err
-    assert "cannot resolve the angular acceleration about" in err and str(csv) not in err.split("cannot")[1]
+    assert f"{js}: array geometry cannot resolve the angular acceleration about" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_cli_error_is_not_a_traceback(tmp_path):

@@ -40,7 +40,7 @@ import numpy as np
 
 from .trial import InputError
 
-__all__ = ["Geometry", "ArraySolution", "nine_accelerometer", "solve", "NINE_CHANNELS"]
+__all__ = ["Geometry", "ArraySolution", "nine_accelerometer", "solve", "check_geometry", "NINE_CHANNELS"]
 
 #: Channel order of :func:`nine_accelerometer`.
 NINE_CHANNELS = ("a0x", "a0y", "a0z", "a1y", "a1z", "a2x", "a2z", "a3x", "a3y")
@@ -253,6 +253,14 @@ def _gain(geometry: Geometry, with_gyro: bool) -> tuple[np.ndarray, bool, np.nda
     G = np.linalg.pinv(PA) @ P
     redundant = int(np.round(np.trace(P))) > 6
     return G, redundant, None if with_gyro else np.linalg.pinv(geometry.centripetal_matrix())
+
+
+def check_geometry(geometry: Geometry, with_gyro: bool = False) -> None:
+    """Raise :class:`~strapdown.InputError` if the layout cannot resolve α (and a_O), naming the direction.
+
+    ``with_gyro``: whether ω will be measured (then six independent readings suffice).
+    """
+    _gain(geometry, with_gyro)
 
 
 def solve(geometry: Geometry, readings, gyro=None, *, source: str | None = None) -> ArraySolution:

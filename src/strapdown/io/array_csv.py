@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..arrays import Geometry, solve
+from ..arrays import Geometry, check_geometry, solve
 from ..trial import ACCEL_KINDS, InitialState, InputError, Trial
 from . import Loaded
 
@@ -138,6 +138,10 @@ def read_array(path: str | Path, geometry: str | Path, *, accel_kind: str | None
     for ch in geo.channels:
         if ch not in cols:
             raise InputError(f"{geometry}: channel '{ch}' is not a column of {src} (columns: {list(cols)})")
+    try:
+        check_geometry(geo, with_gyro=all(f"gyr_{a}" in cols for a in "xyz"))
+    except InputError as exc:
+        raise InputError(f"{geometry}: {exc}") from None
     try:
         data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
     except ValueError as exc:
