@@ -166,3 +166,12 @@ def test_mount_and_at_point_invert_each_other_on_a_measured_head_impact(shared_d
     np.testing.assert_allclose(back.trial.accel, tr.accel, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(back.position, rec.position, rtol=0, atol=1e-12)
     np.testing.assert_allclose(back.quaternion, rec.quaternion, rtol=0, atol=1e-15)
+
+
+def test_mount_dict_round_trip():
+    m = sd.Mount(rotation=Q0, offset=R_OFF)
+    back = sd.Mount.from_dict(m.to_dict())
+    np.testing.assert_array_equal(back.rotation, m.rotation)
+    np.testing.assert_array_equal(back.offset, m.offset)
+    assert sd.Mount.from_dict(None) is None and sd.Mount.from_dict({}) is None
+    np.testing.assert_array_equal(sd.Mount.from_dict({"offset_m": [0, 0, 1]}).rotation, [1, 0, 0, 0])

@@ -88,6 +88,15 @@ class Mount:
         return {"rotation": self.rotation.tolist(), "offset_m": self.offset.tolist()}
 
     @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> "Mount | None":
+        """The inverse of :meth:`to_dict` (missing keys: identity, zero); None for None or {}."""
+        if not d:
+            return None
+        if not isinstance(d, dict):
+            raise InputError(f"mount must be a mapping with 'rotation' and 'offset_m', got {d!r}")
+        return cls(rotation=d.get("rotation", (1.0, 0.0, 0.0, 0.0)), offset=d.get("offset_m", (0.0, 0.0, 0.0)))
+
+    @classmethod
     def from_landmarks(cls, left_tragion, right_tragion, infraorbitale, origin=None,
                        axes: str = "x-forward-y-left-z-up") -> "Mount":
         """Anatomical head axes from the Frankfort plane, landmarks given in sensor axes (m).

@@ -124,10 +124,8 @@ def _impact_inputs(args: argparse.Namespace, loaded) -> dict:
         from ..filters import cfc_trial, parse_classes
 
         loaded.trial = cfc_trial(loaded.trial, parse_classes(args.cfc), args.cfc_standard)
-    m = loaded.meta.get("mount") or (loaded.meta.get("params") or {}).get("mount")  # array file or scenario
-    if not m:
-        return {}
-    return {"mount": Mount(rotation=m.get("rotation", (1.0, 0.0, 0.0, 0.0)), offset=m.get("offset_m", (0.0, 0.0, 0.0)))}
+    m = Mount.from_dict(loaded.meta.get("mount") or (loaded.meta.get("params") or {}).get("mount"))  # array file or scenario
+    return {} if m is None else {"mount": m}
 
 
 def _impact_lines(loaded, extra: dict) -> list[str]:

@@ -100,11 +100,9 @@ def synthesize(name: str, output: str | Path, method: str = "magnus4", euler_seq
         raise InputError(str(exc.args[0])) from None
     except TypeError as exc:
         raise InputError(f"scenario {name!r}: {exc}") from None
-    mount = None
-    if "mount" in sc.params:  # array scenarios: the trial is the array origin's, truth the body point's
-        from ..mount import Mount
+    from ..mount import Mount
 
-        mount = Mount(rotation=sc.params["mount"]["rotation"], offset=sc.params["mount"]["offset_m"])
+    mount = Mount.from_dict(sc.params.get("mount"))  # array scenarios: trial at the array origin, truth at the CG
     rec = reconstruct(sc.trial, sc.initial, method=method, gravity=sc.gravity, mount=mount)
     meta = {
         "source": f"scenario:{sc.name}",
