@@ -190,6 +190,18 @@ def read_array(path: str | Path, geometry: str | Path, *, accel_kind: str | None
     return Loaded(trial=trial, initial=initial, truth=truth, meta=meta)
 
 
+def _json(doc: dict[str, Any]) -> str:
+    """JSON with one line per key, and one line per sensor in position and axis lists (readable by hand)."""
+    parts = []
+    for k, v in doc.items():
+        if isinstance(v, list) and v and all(isinstance(r, list) for r in v):
+            rows = ",\n    ".join(json.dumps(r) for r in v)
+            parts.append(f"  {json.dumps(k)}: [\n    {rows}\n  ]")
+        else:
+            parts.append(f"  {json.dumps(k)}: {json.dumps(v)}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
 def write_array(path: str | Path, time: np.ndarray, geometry: Geometry, readings: np.ndarray, *,
                 truth: Any = None, spec: dict[str, Any] | None = None) -> tuple[Path, Path]:
     """Write an array CSV (17 significant digits) and its geometry JSON beside it (``.json``).
@@ -213,7 +225,7 @@ def write_array(path: str | Path, time: np.ndarray, geometry: Geometry, readings
     np.savetxt(buf, np.column_stack(cols), delimiter=",", fmt="%.17g")
     doc = {**geometry.to_dict(), "units": "m/s^2", **(spec or {})}
     jpath = path.with_suffix(".json")
-    for target, text in ((path, buf.getvalue()), (jpath, json.dumps(doc, indent=2) + "\n")):
+    for target, text in ((path, buf.getvalue()), (jpath, _json(doc))):
         with atomic_output(target, "w") as (_, fh):
             fh.write(text)  # type: ignore[attr-defined]
     return path, jpath
