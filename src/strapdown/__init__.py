@@ -20,6 +20,8 @@ Quick start::
 
 from . import quaternion, scenarios
 from . import injury
+from . import arrays, filters
+from .mount import Mount
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -41,6 +43,9 @@ __all__ = [
     "scenarios",
     "quaternion",
     "injury",
+    "arrays",
+    "filters",
+    "Mount",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",

@@ -23,6 +23,13 @@ def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix in (".mme", ".zip") or (path.is_dir() and any(path.glob("*.mme"))):
+        from ..io.isomme import info_isomme
+
+        return info_isomme(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a file (and holds no ISO-MME .mme file)")
     from ..io.detect import detect
 
     if detect(path) == "mcap":
@@ -107,6 +114,10 @@ def _rate_line(tm: dict[str, Any]) -> str:
 
 def format_text(d: dict[str, Any]) -> str:
     """The human-readable form of :func:`describe`'s result."""
+    if d["format"] == "iso-mme":
+        from ..io.isomme import format_info
+
+        return format_info(d)
     lines = [f"{d['path']} ({d['format'].upper()})"]
     if d["format"] == "mcap":
         lines.append(f"profile {d.get('profile')!r}, written by {d.get('library')!r}")
@@ -178,7 +189,7 @@ def register(subparsers) -> None:
         description="Describe a CSV or MCAP file: channels or topics, message types, counts, sample rate, "
         "duration, jitter, gaps and metadata.",
     )
-    p.add_argument("file", metavar="FILE", help=".mcap or .csv file")
+    p.add_argument("file", metavar="FILE", help=".mcap or .csv file, or an ISO-MME test (.mme, its folder, .zip)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     from .common import add_input_options
 

@@ -63,8 +63,14 @@ def read(path: str | Path, **options: Any) -> Loaded:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix in (".mme", ".zip") or (path.is_dir() and any(path.glob("*.mme"))):
+        # an ISO-MME test: its .mme, the folder, or a zip of it
+        from .isomme import read_isomme
+
+        return read_isomme(path, **options)
     if path.is_dir():
-        raise InputError(f"{path}: is a folder, not a file")
+        raise InputError(f"{path}: is a folder, not a file (and holds no ISO-MME .mme file)")
     from .detect import detect, reader_for
 
     fmt = detect(path)
@@ -76,7 +82,7 @@ def read(path: str | Path, **options: Any) -> Loaded:
 
 
 #: File types :func:`write` can produce.
-OUTPUT_SUFFIXES = (".csv", ".mcap")
+OUTPUT_SUFFIXES = (".csv", ".mcap", ".mme")
 
 
 def check_output(path: str | Path) -> Path:
@@ -93,6 +99,10 @@ def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Pa
     """Write a trial (and its reconstruction ``rec`` if given); the type follows the suffix (:data:`OUTPUT_SUFFIXES`)."""
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix == ".mme":  # ISO-MME test folder: the .mme header and Channel/ beside it
+        from .isomme import write_isomme_trial
+
+        return write_isomme_trial(path, trial, rec, **options)
     if suffix == ".csv":
         from .csv import write_csv
 
