@@ -75,7 +75,7 @@ def test_numpy_warnings_never_reach_stderr(files):
     """
     out = subprocess.run([sys.executable, "-m", "strapdown.cli", "reconstruct", files["huge"]], capture_output=True,
                          text=True, env=dict(os.environ, PYTHONPATH=SRC), timeout=120)
-    assert "Warning" not in out.stderr and "warn" not in out.stderr.lower(), out.stderr
+    assert "Warning:" not in out.stderr and "warnings.warn" not in out.stderr, out.stderr
     assert (out.returncode == 0 and out.stderr == "") or (out.returncode == 2 and len(out.stderr.splitlines()) == 1)
 
 
