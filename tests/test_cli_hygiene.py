@@ -44,7 +44,7 @@ def files(tmp_path):
 BAD = [
     (["info", "{missing}"], 2, r"no\.mcap: no such file"),
     (["info", "{corrupt}"], 2, r"corrupt\.mcap: .*at byte \d+"),
-    (["info", "{dir}"], 2, r"is a folder, not a file"),
+    (["info", "{dir}"], 2, r"expected one \.mme file"),
     (["reconstruct", "{corrupt}"], 2, r"corrupt\.mcap: .*at byte \d+"),
     (["reconstruct", "no_such_scenario"], 2, r"not a scenario name"),
     (["synth", "tumble", "--euler-seq", "ABC", "-o", "{dir}/x.mcap"], 2, r"--euler-seq: unknown Euler sequence 'ABC'"),

@@ -24,12 +24,10 @@ def describe(path: str | Path, **read_opts: Any) -> dict[str, Any]:
     if not path.exists():
         raise InputError(f"{path}: no such file")
     suffix = path.suffix.lower()
-    if suffix in (".mme", ".zip") or (path.is_dir() and any(path.glob("*.mme"))):
+    if suffix in (".mme", ".zip") or path.is_dir():
         from ..io.isomme import info_isomme
 
         return info_isomme(path)
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, not a file (and holds no ISO-MME .mme file)")
     from ..io.detect import detect
 
     if detect(path) == "mcap":

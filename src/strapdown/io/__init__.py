@@ -64,13 +64,11 @@ def read(path: str | Path, **options: Any) -> Loaded:
     if not path.exists():
         raise InputError(f"{path}: no such file")
     suffix = path.suffix.lower()
-    if suffix in (".mme", ".zip") or (path.is_dir() and any(path.glob("*.mme"))):
+    if suffix in (".mme", ".zip") or path.is_dir():
         # an ISO-MME test: its .mme, the folder, or a zip of it
         from .isomme import read_isomme
 
         return read_isomme(path, **options)
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, not a file (and holds no ISO-MME .mme file)")
     from .detect import detect, reader_for
 
     fmt = detect(path)
