@@ -280,33 +280,6 @@ def test_hic_limits():
     assert sd.injury.HIC_LIMITS == {"hic15": {"FMVSS 208": 700.0, "FMVSS 202a": 500.0}, "hic36": {"FMVSS 208": 1000.0}}
 
 
-# --- CFC fallback (delete with it once strapdown.filters lands) --------------------------------
-
-@pytest.mark.parametrize("cfc", [60, 180, 600, 1000])
-def test_cfc_fallback_coefficients_unit_dc_gain_and_half_power_at_the_design_frequency(cfc):
-    from scipy.signal import freqz
-
-    wa, (b, a) = injury._cfc_coefficients(RATE, cfc)
-    fd = cfc * 1.25 * 5 / 3  # ISO 6487: ω_d = 2π·CFC·1.25·5/3
-    assert wa == pytest.approx(math.tan(math.pi * fd / RATE), rel=1e-15)
-    den = 1 + math.sqrt(2) * wa + wa * wa
-    assert b[0] == pytest.approx(wa * wa / den, rel=1e-15) and b[1] == 2 * b[0] and b[2] == b[0]
-    assert -a[1] == pytest.approx(-2 * (wa * wa - 1) / den, rel=1e-14)
-    assert -a[2] == pytest.approx((-1 + math.sqrt(2) * wa - wa * wa) / den, rel=1e-14)
-    _, h = freqz(b, a, worN=[0.0, fd], fs=RATE)
-    # Forward + backward: the phaseless gain is |H|²: 1 at DC, ½ at f_d (bilinear prewarping is exact there).
-    assert abs(h[0]) ** 2 == pytest.approx(1.0, rel=1e-12)
-    assert abs(h[1]) ** 2 == pytest.approx(0.5, rel=1e-9)
-
-
-def test_cfc_fallback_keeps_a_constant_and_a_ramp():
-    t = grid(2000)
-    x = np.column_stack([np.full(2000, 3.0), 5 + 40 * t, np.zeros(2000)])
-    y = injury._cfc_fallback(x, RATE, 60)
-    # Odd (point-reflected) end extension continues a straight line, which the filter passes.
-    assert np.max(np.abs(y - x)) < 1e-9
-
-
 # --- peaks and the report on the sled (analytic head rotation) -------------------------------
 
 @pytest.fixture(scope="module")

@@ -486,33 +486,6 @@ def bric_risk(b: float, basis: str = "mps") -> dict[int, float]:
 
 # --- CFC filtering (report only) ---------------------------------------------------------
 
-def _cfc_fallback(x: np.ndarray, rate_hz: float, cfc: float) -> np.ndarray:
-    """ISO 6487 Annex A CFC filter: 2-pole Butterworth run forward then backward (4-pole, phaseless).
-
-    Private stand-in until ``strapdown.filters`` exists.  Coefficients (T = 1/rate):
-    ω_d = 2π·CFC·1.25·5/3, ω_a = tan(ω_d T/2), a0 = ω_a²/(1 + √2 ω_a + ω_a²), a1 = 2 a0, a2 = a0,
-    b1 = −2(ω_a² − 1)/(1 + √2 ω_a + ω_a²), b2 = (−1 + √2 ω_a − ω_a²)/(1 + √2 ω_a + ω_a²), for
-    y_n = a0 x_n + a1 x_{n−1} + a2 x_{n−2} + b1 y_{n−1} + b2 y_{n−2}.  Ends: scipy ``filtfilt``
-    with an odd (point-reflected) extension of min(N − 1, 10·rate/CFC) samples.
-    """
-    from scipy.signal import filtfilt  # type: ignore[import-untyped]
-
-    wa, (b, a) = _cfc_coefficients(rate_hz, cfc)
-    n = x.shape[0]
-    pad = int(min(n - 1, max(9, math.ceil(10 * rate_hz / cfc))))
-    return filtfilt(b, a, x, axis=0, padtype="odd", padlen=pad)
-
-
-def _cfc_coefficients(rate_hz: float, cfc: float) -> tuple[float, tuple[np.ndarray, np.ndarray]]:
-    wd = 2 * math.pi * cfc * 1.25 * 5 / 3
-    wa = math.tan(wd / rate_hz / 2)
-    den = 1 + math.sqrt(2) * wa + wa * wa
-    a0 = wa * wa / den
-    b1 = -2 * (wa * wa - 1) / den
-    b2 = (-1 + math.sqrt(2) * wa - wa * wa) / den
-    return wa, (np.array([a0, 2 * a0, a0]), np.array([1.0, -b1, -b2]))
-
-
 class _NotApplicable(InputError):
     """The grid cannot carry this filter (irregular, or too slow for the class)."""
 
@@ -534,14 +507,10 @@ def _filter(x: np.ndarray, t: np.ndarray, cfc: float, channel: str) -> tuple[np.
             f"injury report: CFC {cfc:g} on '{channel}' needs a sampling rate above {2 * fd:.0f} Hz, "
             f"the trial has {rate:.6g} Hz (choose a lower class, or --cfc none)"
         )
-    try:
-        from . import filters  # type: ignore[attr-defined]
+    from . import filters
 
-        y = filters.cfc(x, rate, cfc, standard="iso6487")
-        impl = "strapdown.filters.cfc"
-    except ImportError:
-        y = _cfc_fallback(x, rate, cfc)
-        impl = "strapdown.injury._cfc_fallback"
+    y = filters.cfc(x, rate, cfc, standard="iso6487")
+    impl = "strapdown.filters.cfc"
     return np.asarray(y, dtype=float), {"cfc": cfc, "standard": "ISO 6487", "rate_hz": rate, "implementation": impl}
 
 
