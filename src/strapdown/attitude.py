@@ -34,6 +34,7 @@ import numpy as np
 
 from . import quaternion as quat
 from .sampled import LocalPolynomial
+from .trial import InputError
 
 __all__ = ["METHODS", "BodyRates", "body_rates", "omega_from_alpha", "increments", "integrate"]
 
@@ -127,7 +128,7 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
         b3 = quat.multiply(one + 0.5 * h * b2, a2)
         b4 = quat.multiply(one + h * b3, a3)
         return one + (h / 6.0) * (a1 + 2.0 * b2 + 2.0 * b3 + b4)
-    raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    raise InputError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
 
 
 def integrate(q0: np.ndarray, rates: BodyRates, method: str = "magnus4") -> np.ndarray:

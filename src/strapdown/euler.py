@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import quaternion as quat
+from .trial import InputError
 
 __all__ = [
     "SEQUENCES",
@@ -56,7 +57,7 @@ SEQUENCES = tuple(
 
 
 def check_sequence(seq: str) -> str:
-    """Validate a scipy Euler sequence string; raise ValueError naming it otherwise."""
+    """Validate a scipy Euler sequence string; raise :class:`InputError` naming it otherwise."""
     if (
         not isinstance(seq, str)
         or len(seq) != 3
@@ -65,8 +66,8 @@ def check_sequence(seq: str) -> str:
         or seq[0].lower() == seq[1].lower()
         or seq[1].lower() == seq[2].lower()
     ):
-        raise ValueError(
-            f"unknown Euler sequence {seq!r}: use 3 axes from xyz, no axis twice in a row, "
+        raise InputError(
+            f"unknown Euler sequence '{seq}': use 3 axes from xyz, no axis twice in a row, "
             "upper case intrinsic or lower case extrinsic (e.g. 'ZYX', 'zxz')"
         )
     return seq

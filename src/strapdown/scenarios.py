@@ -30,34 +30,11 @@ import numpy as np
 from scipy.special import erf, jv
 
 from . import quaternion as quat
-from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY
-from .trial import InitialState, Trial
+from .constants import DEFAULT_GRAVITY, STANDARD_GRAVITY
+from .datatypes import Truth
+from .trial import InitialState, InputError, Trial
 
 __all__ = ["Truth", "Scenario", "NAMES", "get", "coning", "sculling", "tumble", "sled"]
-
-
-@dataclass(frozen=True, eq=False)
-class Truth:
-    """Exact kinematics on a time base (inertial axes unless ``_body``).
-
-    Attributes
-    ----------
-    time : (N,) s
-    position : (N, 3) m
-    velocity : (N, 3) m/s
-    acceleration : (N, 3) m/s², kinematic
-    quaternion : (N, 4) wxyz, unit, body → inertial
-    angular_velocity_body : (N, 3) rad/s
-    angular_acceleration_body : (N, 3) rad/s²
-    """
-
-    time: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    quaternion: np.ndarray
-    angular_velocity_body: np.ndarray
-    angular_acceleration_body: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,7 +76,7 @@ def _build(
     a_rel = a - g if accel_kind == "specific_force" else a
     acc_b = np.einsum("nji,nj->ni", c, a_rel)  # Cᵀ (a − g)
     if inputs not in ("gyro", "angular_accel", "both"):
-        raise ValueError(f"inputs must be 'gyro', 'angular_accel' or 'both', got {inputs!r}")
+        raise InputError(f"scenario {name}: inputs must be 'gyro', 'angular_accel' or 'both', got '{inputs}'")
     gyro_noise, accel_noise, seed = noise
     w_meas = w_b
     if gyro_noise or accel_noise:
@@ -370,9 +347,30 @@ _ALIASES = {"coning_at_point": "coning", "gimbal": "tumble", "gimbal_lock": "tum
 NAMES = tuple(_FACTORIES)
 
 
+class UnknownScenarioError(InputError, KeyError):
+    """An unknown scenario name: an :class:`InputError` (and a ``KeyError``, as it used to be)."""
+
+    __str__ = InputError.__str__  # KeyError would print the message in quotes
+
+
 def get(name: str, **params: Any) -> Scenario:
-    """Scenario ``name`` (see :data:`NAMES`) with keyword parameters of its function."""
-    key = _ALIASES.get(name, name)
+    """Scenario ``name`` (see :data:`NAMES`) with keyword parameters of its function.
+
+    Raises
+    ------
+    InputError
+        For an unknown name (:class:`UnknownScenarioError`, also a ``KeyError``) or
+        an unknown parameter.
+
+    Examples
+    --------
+    >>> get("coning", rate_hz=50.0, duration_s=1.0).trial.n
+    51
+    """
+    key = _ALIASES.get(name, name) if isinstance(name, str) else name
     if key not in _FACTORIES:
-        raise KeyError(f"unknown scenario {name!r}; choose one of {NAMES}")
-    return _FACTORIES[key](**params)
+        raise UnknownScenarioError(f"unknown scenario '{name}'; choose one of {', '.join(NAMES)}")
+    try:
+        return _FACTORIES[key](**params)
+    except TypeError as exc:
+        raise InputError(f"scenario {key}: {exc}") from None

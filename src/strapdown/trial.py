@@ -15,7 +15,10 @@ import numpy as np
 
 __all__ = ["Trial", "InitialState", "InputError", "ACCEL_KINDS"]
 
-ACCEL_KINDS = ("specific_force", "kinematic")
+from .constants import ACCEL_KINDS
+
+#: Range of |q₀| the engine accepts: |q|² must stay a normal float64 (no under- or overflow).
+ORIENTATION_NORM_RANGE = (1e-100, 1e100)
 
 
 class InputError(ValueError):
@@ -69,7 +72,7 @@ def check_time(t: Any, source: str | None = None, name: str = "time") -> np.ndar
         kind = "duplicate" if dt[k - 1] == 0.0 else "non-monotonic (goes backwards)"
         raise InputError(
             f"{_where(source)}channel '{name}' is {kind} at sample {k}: "
-            f"t[{k - 1}] = {t[k - 1]!r} s, t[{k}] = {t[k]!r} s"
+            f"t[{k - 1}] = {float(t[k - 1])!r} s, t[{k}] = {float(t[k])!r} s"
         )
     t.setflags(write=False)
     return t
@@ -218,8 +221,15 @@ class InitialState:
                 raise InputError(f"initial {name} is not finite: {a.tolist()}")
             a.setflags(write=False)
             object.__setattr__(self, name, a)
-        if float(np.linalg.norm(self.orientation)) == 0.0:
+        qn = float(np.linalg.norm(self.orientation))
+        if qn == 0.0:
             raise InputError("initial orientation is a zero-norm quaternion")
+        lo, hi = ORIENTATION_NORM_RANGE
+        if not lo <= qn <= hi:
+            raise InputError(
+                f"initial orientation has norm {qn:.3g}, outside {lo:g} … {hi:g}: its square would "
+                "under- or overflow; scale the quaternion (only its direction sets the orientation)"
+            )
 
     def with_(self, **changes: Any) -> "InitialState":
         """A copy with fields replaced (validated again)."""

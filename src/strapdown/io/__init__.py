@@ -6,42 +6,13 @@ imports this package.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..trial import InitialState, InputError, Trial
+from ..datatypes import Loaded
+from ..trial import InputError, Trial
 
 __all__ = ["Loaded", "read", "write"]
-
-
-@dataclass
-class Loaded:
-    """What a file holds.
-
-    Attributes
-    ----------
-    trial : Trial
-        Raw body-axis channels.
-    initial : InitialState
-        Initial state stored with the file (identity/zeros when the file has none).
-    derived : dict[str, ndarray] or None
-        Derived channels stored in the file (same names as :class:`Reconstruction`
-        attributes: ``position``, ``velocity``, ``quaternion``, …), or None.
-    truth : Truth or None
-        Exact truth, for files made from a scenario (``strapdown synth``).
-    meta : dict
-        Settings needed to reproduce the reconstruction (method, gravity,
-        euler sequence, accel kind, units, source, tool version, …).
-    """
-
-    trial: Trial
-    initial: InitialState = field(default_factory=InitialState)
-    derived: dict[str, np.ndarray] | None = None
-    truth: Any = None
-    meta: dict[str, Any] = field(default_factory=dict)
 
 
 def read(path: str | Path, **options: Any) -> Loaded:
