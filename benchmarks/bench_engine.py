@@ -74,8 +74,18 @@ def prefix(trial: sd.Trial, m: int) -> sd.Trial:
                     name=trial.name)
 
 
-def sd_full(trial: sd.Trial, init: sd.InitialState, gravity, method: str = "magnus4"):
-    rec = sd.reconstruct(trial, init, method=method, gravity=gravity)
+STAGES = ("step1", "step2", "step3", "step4", "step5")
+STAGE_NAMES = {
+    "step1": "1 body ω, α at the samples",
+    "step2": "2 orientation quaternions (Magnus-4 + chaining)",
+    "step3": "3 direction cosines, |q|, Euler ZYX",
+    "step4": "4 ω, α, accelerometer to inertial axes",
+    "step5": "5 velocity and position",
+}
+
+
+def sd_full(trial: sd.Trial, init: sd.InitialState, gravity, method: str = "magnus4", timings: dict | None = None):
+    rec = sd.reconstruct(trial, init, method=method, gravity=gravity, timings=timings)
     rec.euler("ZYX")
     return rec
 
@@ -144,8 +154,10 @@ def bench_speed(n: int, repeats: int, n_loop: int, loop_repeats: int, avail: dic
             p.run(p.prepare(small.trial, small.initial, small.gravity))
             inputs[name] = p.prepare(trial, init, g)
     times: dict[str, list[float]] = {"sd_full": [], "sd_att": [], "pyins": [], "vqf": []}
+    stages: list[dict[str, float]] = []
     for _ in range(repeats):
-        times["sd_full"].append(timed(lambda: sd_full(trial, init, g)))
+        stages.append({})
+        times["sd_full"].append(timed(lambda: sd_full(trial, init, g, timings=stages[-1])))
         if "pyins" in inputs:
             times["pyins"].append(timed(lambda: peer_mod.PEERS["pyins"].run(inputs["pyins"])))
         times["sd_att"].append(timed(lambda: sd_attitude(trial, init)))
@@ -167,7 +179,18 @@ def bench_speed(n: int, repeats: int, n_loop: int, loop_repeats: int, avail: dic
             times[name].append(timed(lambda: peer_mod.PEERS[name].run(inp)))
     med = {k: (statistics.median(v) if v else None) for k, v in times.items()}
     return {"n": n, "n_loop": n_loop, "repeats": repeats, "loop_repeats": loop_repeats, "median": med,
-            "all": times}
+            "all": times, "stages": {k: statistics.median(s[k] for s in stages) for k in (*STAGES, "total")}}
+
+
+def stage_table(sp: dict) -> tuple[list[str], list[list[str]], list[str]]:
+    """Where strapdown's full reconstruction spends its time (median over the repeats)."""
+    st = sp["stages"]
+    busy = sum(st[k] for k in STAGES)
+    rows = [[STAGE_NAMES[k], fmt_s(st[k]), f"{100 * st[k] / busy:.0f} %"] for k in STAGES]
+    rows.append(["whole call, wall clock", fmt_s(st["total"]), ""])
+    notes = ["per step: seconds summed over spans and worker threads (CPU-busy time; with two threads "
+             "the sum exceeds the wall clock); Euler ZYX angles are computed in step 3"]
+    return ["step", "median (s)", "share"], rows, notes
 
 
 def speed_table(sp: dict, avail: dict[str, str | None]) -> tuple[list[str], list[list[str]], list[str]]:
@@ -476,6 +499,7 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         blocks.append("Peers not available (skipped): " + "; ".join(missing))
     blocks.append(render("Speed", *speed_table(sp, avail)))
+    blocks.append(render("Where strapdown's full reconstruction spends its time", *stage_table(sp)))
     if mem is not None:
         blocks.append(render("Peak memory, strapdown full reconstruction", *memory_table(mem)))
     (h1, r1, n1), (h2, r2, n2) = accuracy_tables(acc, avail)

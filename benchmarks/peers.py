@@ -8,8 +8,7 @@ measured against the same closed-form truth.  Each adapter is split into a
 and a ``run`` step (the peer's own integration, timed), plus a ``convert`` step
 (back to strapdown's frame, not timed).
 
-How each peer is made to do a pure strapdown integration (see
-``/work/shared/notes/peers.md``):
+How each peer is made to do a pure strapdown integration:
 
 pyins (PyPI ``python-ins``)
     ``compute_increments_from_imu(imu, "rate")`` then

@@ -1,23 +1,21 @@
-"""Cutting the trial into spans for two cores changes nothing but rounding."""
-
-import importlib
+"""Cutting the trial into spans, on one thread or several, changes nothing but rounding."""
 
 import numpy as np
 import pytest
 
 import strapdown as sd
-
-R = importlib.import_module("strapdown.reconstruct")  # the module (sd.reconstruct is the function)
+from strapdown import spans
 
 FIELDS = ("position", "velocity", "acceleration", "quaternion", "quaternion_norm", "angular_velocity",
           "angular_acceleration", "angular_velocity_body", "angular_acceleration_body")
 
 
 def both(monkeypatch, trial, init, **kw):
-    monkeypatch.setattr(R, "_PARALLEL_MIN", 10**9)
-    serial = sd.reconstruct(trial, init, **kw)
-    monkeypatch.setattr(R, "_PARALLEL_MIN", 50)
-    split = sd.reconstruct(trial, init, **kw)
+    monkeypatch.setattr(spans, "SPAN_SAMPLES", 10**9)
+    serial = sd.reconstruct(trial, init, workers=1, **kw)
+    monkeypatch.setattr(spans, "SPAN_SAMPLES", 37)  # many short spans of uneven length, on two threads
+    assert len(spans.plan(trial.n)) > 5
+    split = sd.reconstruct(trial, init, workers=2, **kw)
     return serial, split
 
 

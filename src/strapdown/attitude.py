@@ -33,12 +33,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import quaternion as quat
+from .angular import omega_from_alpha
+from .constants import METHODS
 from .sampled import LocalPolynomial
 from .trial import InputError
 
 __all__ = ["METHODS", "BodyRates", "body_rates", "omega_from_alpha", "increments", "integrate"]
 
-METHODS = ("becker", "rk4", "magnus4")
 
 _G1 = 0.5 - np.sqrt(3.0) / 6.0
 _G2 = 0.5 + np.sqrt(3.0) / 6.0
@@ -91,18 +92,6 @@ def body_rates(
         return BodyRates(t, np.asarray(gyro, float), np.asarray(alpha, float), False)
     alpha = np.asarray(angular_accel, float)
     return BodyRates(t, omega_from_alpha(t, alpha, omega0), alpha, True)
-
-
-def omega_from_alpha(t: np.ndarray, alpha: np.ndarray, omega0: np.ndarray) -> np.ndarray:
-    """Step 1 (Becker): ω_b = ω_b(t₀) + ∫ α_b dt at the samples, (N, 3) rad/s.
-
-    Legal because ω̇ is the same seen from body and inertial axes.  Any error in
-    ω_k is permanent (it acts as a gyro bias from then on), so the sample values
-    use a wider, degree-7 stencil: on coning at 100 Hz the degree-5 one left
-    5.6e-8 rad/s in ω and a 2.3e-6 m/s gravity leak after 4 s, degree 7
-    3.3e-10 rad/s and 1.1e-7 m/s (the rate-input level).
-    """
-    return LocalPolynomial(t, m=8).cumulative_integral(np.asarray(alpha, float), np.asarray(omega0, float))
 
 
 def increments(rates: BodyRates, method: str) -> np.ndarray:

@@ -1,10 +1,20 @@
-"""Becker's five steps wired together, and the :class:`Reconstruction` they produce.
+"""Becker's five steps, in order, and :func:`reconstruct`, which runs them.
 
-1. integrate body angular acceleration to body angular velocity (if α is given);
-2. integrate angular velocity to the orientation quaternion (norm carried);
-3. quaternion → direction cosines → Euler angles (any sequence, on demand);
-4. rotate α_b, ω_b and the translational acceleration to inertial axes;
-5. integrate inertial acceleration to velocity and position.
+1. **angular velocity and acceleration** (body axes) at the samples —
+   :mod:`strapdown.angular`: ω from measured α by integration, or α from ω by
+   differentiation;
+2. **orientation**: integrate ``q̇ = ½ q ⊗ (0, ω_b)`` to the quaternion history,
+   norm carried — :mod:`strapdown.attitude`;
+3. **direction cosines and Euler angles** of the quaternions —
+   :func:`strapdown.frames.dcm_from_quaternion`, :mod:`strapdown.euler`;
+4. **inertial axes**: rotate ω_b, α_b and the accelerometer with the attitude of
+   the same instant, add gravity — :mod:`strapdown.frames`;
+5. **velocity and position**: integrate the inertial acceleration —
+   :mod:`strapdown.translation`.
+
+The steps run span by span on worker threads (:mod:`strapdown.spans`); this
+module only wires them together and chains the spans.  The result is a
+:class:`~strapdown.results.Reconstruction`.
 
 E. B. Becker, "Transforming anatomically acquired kinematic parameters to
 inertially referenced coordinates".
@@ -13,101 +23,39 @@ inertially referenced coordinates".
 from __future__ import annotations
 
 import math
-import os
-from dataclasses import dataclass, field
+import time
 from typing import Any, Sequence
 
 import numpy as np
 
-from . import attitude, euler, translation
+from . import angular, attitude, euler, frames, spans, translation
 from . import quaternion as quat
 from .aids import detect_rest, gyro_bias as _gyro_bias, level_orientation
-from .sampled import Hermite, node_derivative
-from .trial import InitialState, InputError, Trial, check_finite
+from .constants import DEFAULT_GRAVITY, DEFAULT_METHOD, METHODS, STANDARD_GRAVITY
+from .grid import check_steps
+from .results import Reconstruction
+from .trial import InitialState, InputError, Trial
 
 __all__ = ["Reconstruction", "reconstruct", "integrate_euler", "STANDARD_GRAVITY", "DEFAULT_GRAVITY"]
 
-STANDARD_GRAVITY = 9.80665
-#: Inertial gravity vector (m/s²) for a z-up inertial frame.
-DEFAULT_GRAVITY = (0.0, 0.0, -STANDARD_GRAVITY)
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+_STEP_NAMES = {
+    1: "step 1 (body angular velocity and acceleration)",
+    2: "step 2 (orientation quaternion)",
+    3: "step 3 (direction cosines)",
+    4: "step 4 (inertial axes)",
+    5: "step 5 (velocity and position)",
+}
 
 
-# --- Running the pipeline on two cores ---------------------------------------------
-# Every step is local in time except the chaining of quaternions and the sums
-# for velocity and position.  So the trial is cut into spans that share their
-# boundary sample; each span runs the whole pipeline on its samples plus a
-# margin of _CONTEXT samples (enough for every stencil, so interior values are
-# computed exactly as without cutting), starting from identity / zero; the spans
-# are then stitched with one quaternion product and one vector sum each.  numpy
-# releases the GIL in its loops, so two spans on two threads take ~0.55× the
-# time of one (measured at N = 1e6 here).
-_CONTEXT = 4  # samples: the widest stencil (6-point polynomial) reaches 2 back, 3 ahead
-_PARALLEL_MIN = 200_000
-_POOL = None
+class _Pipeline:
+    """One reconstruction's inputs, preallocated outputs (F order, (N, 3)) and span bookkeeping."""
 
-
-def _keep_freed_memory() -> None:
-    """Ask glibc to keep freed memory for reuse instead of returning it to the OS.
-
-    A 1M-sample reconstruction allocates ~1 GB of short-lived arrays; with
-    glibc's defaults each comes from fresh pages, and the page faults cost 0.2 s
-    of a 0.43 s run here (measured: 35,000 minor faults per run; with this, 2).
-    The price is up to 256 MiB of freed memory kept by the process.  Set
-    ``STRAPDOWN_NO_MALLOPT=1`` to leave malloc alone.  No-op off glibc.
-    """
-    global _MALLOPT_DONE
-    if _MALLOPT_DONE or os.environ.get("STRAPDOWN_NO_MALLOPT"):
-        return
-    _MALLOPT_DONE = True
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-        m_trim_threshold, m_top_pad, m_mmap_threshold = -1, -2, -3
-        libc.mallopt(m_mmap_threshold, 32 << 20)  # glibc's maximum: arrays ≤ 32 MiB come from the heap
-        libc.mallopt(m_trim_threshold, 256 << 20)  # keep at most 256 MiB free at the heap top
-        libc.mallopt(m_top_pad, 16 << 20)
-    except (OSError, AttributeError):
-        pass
-
-
-_MALLOPT_DONE = False
-
-
-def _pool():
-    """One long-lived worker thread (creating a pool per call would cost more than it saves)."""
-    global _POOL
-    if _POOL is None:
-        from concurrent.futures import ThreadPoolExecutor
-
-        _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="strapdown")
-    return _POOL
-
-
-def _spans(n: int) -> list[tuple[int, int]]:
-    """Sample ranges [s, e] (inclusive, consecutive spans share e = next s)."""
-    if n < _PARALLEL_MIN:
-        return [(0, n - 1)]
-    mid = int(n * 0.52)  # the later span also stitches its quaternions: give it a little less
-    return [(0, mid), (mid, n - 1)]
-
-
-def _run_serial(spans, fn) -> None:
-    for sp in spans:
-        fn(sp)
-
-
-def _run_parallel(spans, fn) -> None:
-    jobs = [_pool().submit(fn, sp) for sp in spans[1:]]
-    fn(spans[0])
-    for j in jobs:
-        j.result()
-
-
-class _Outputs:
-    """Preallocated result arrays that the spans fill in place (F order, (N, 3))."""
-
-    def __init__(self, n: int, euler_seq: str | None):
+    def __init__(self, t, omega, alpha_meas, from_alpha, acc_b, accel_kind, g, method, q0, euler_seq, spans_):
+        n = t.shape[0]
+        self.t, self.omega_in, self.alpha_in, self.from_alpha = t, omega, alpha_meas, from_alpha
+        self.acc_b, self.accel_kind, self.g, self.method, self.q0 = acc_b, accel_kind, g, method, q0
+        self.spans = spans_
         f3 = lambda: np.empty((n, 3), order="F")  # noqa: E731
         self.omega, self.alpha = f3(), f3()
         self.quaternion = np.empty((n, 4), order="F")
@@ -117,210 +65,151 @@ class _Outputs:
         self.angular_velocity, self.angular_acceleration = f3(), f3()
         self.euler_seq = euler_seq
         self.euler = None if euler_seq is None else f3()
-        self._stitched: dict[int, int] = {}  # span start → first sample still relative
+        k = len(spans_)
+        self.left: list[np.ndarray | None] = [None] * k  # absolute q at each span's first sample
+        self.heads: list[np.ndarray] = [np.empty((0, 4))] * k  # absolute q of the context before
+        self.tails: list[np.ndarray] = [np.empty((0, 4))] * k  # … and after
+        self.starts: list[tuple[np.ndarray, np.ndarray]] = []  # absolute (v, p) at each span's first sample
+        self.problems: list[tuple[int, int, str] | None] = [None] * k  # (step, sample, detail)
+        self.clock: list[dict[int, float]] = [dict() for _ in range(k)]
 
+    # -- helpers -------------------------------------------------------------------------
+    def own(self, i: int) -> tuple[int, int]:
+        """Samples ``[o, e]`` span i writes: its own after the shared first sample (span 0: all)."""
+        s, e = self.spans[i]
+        return (s if i == 0 else s + 1), e
 
-def _context(sp: tuple[int, int], n: int) -> tuple[int, int]:
-    s, e = sp
-    return max(s - _CONTEXT, 0), min(e + 1 + _CONTEXT, n)
+    def tick(self, i: int, step: int, t0: float) -> float:
+        t1 = time.perf_counter()
+        self.clock[i][step] = self.clock[i].get(step, 0.0) + (t1 - t0)
+        return t1
 
+    def flag(self, i: int, step: int, a: np.ndarray, first: int, detail: str = "") -> None:
+        """Record the first non-finite row of ``a`` (rows start at sample ``first``) for span i."""
+        if self.problems[i] is None and not np.isfinite(a.sum()):
+            rows = ~np.isfinite(a).reshape(a.shape[0], -1).all(axis=1)
+            if rows.any():
+                self.problems[i] = (step, first + int(np.argmax(rows)), detail)
 
-def _attitude_span(sp, t, omega, alpha_meas, from_alpha, method, q0, out: _Outputs) -> None:
-    """Steps 1–2 on samples [s, e]: ω, α at the samples, increments, quaternions relative to q_s."""
-    s, e = sp
-    a, b = _context(sp, t.shape[0])
-    tt = t[a:b]
-    w = np.asfortranarray(omega[a:b])  # column-major: see reconstruct()
-    al = np.asfortranarray(alpha_meas[a:b]) if alpha_meas is not None else node_derivative(tt, w)
-    rates = attitude.BodyRates(tt, w, al, from_alpha)
-    dq = attitude.increments(rates, method)[s - a : e - a]
-    # A later span starts from identity and leaves its shared first sample to the span before.
-    k = 0 if s == 0 else 1
-    start = np.asarray(q0, dtype=float) if s == 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    quat.cumulative_product(start, dq, out=out.quaternion[s + k : e + 1], include_first=(k == 0))
-    out.omega[s + k : e + 1] = w[s - a + k : e - a + 1]
-    out.alpha[s + k : e + 1] = al[s - a + k : e - a + 1]
+    def raise_problems(self, name: str | None) -> None:
+        found = [p for p in self.problems if p is not None]
+        if not found:
+            return
+        step, k, detail = min(found, key=lambda p: p[1])
+        raise InputError(
+            f"{name or 'trial'}: {_STEP_NAMES[step]} is not finite (overflow) at sample {k} "
+            f"(t = {float(self.t[k]):.9g} s){detail}"
+        )
 
+    def absolute(self, owner: int, lo: int, hi: int) -> np.ndarray:
+        """Absolute q of samples [lo, hi) owned by span ``owner`` (read before phase B)."""
+        q = self.quaternion[lo:hi]
+        left = self.left[owner]
+        return np.array(q) if left is None else quat.multiply(left, q)
 
-def _stitch_attitude(spans, out: _Outputs, upto: int | None = None) -> None:
-    """q on a later span = q at its first sample (from the span before) ⊗ its relative q.
+    # -- steps 1 and 2, per span ---------------------------------------------------------
+    def steps_1_2(self, i: int, sp: tuple[int, int]) -> None:
+        with np.errstate(all="ignore"):  # non-finite results are found and reported below
+            s, e = sp
+            o, _ = self.own(i)
+            a, b = spans.context(sp, self.t.shape[0])
+            tt = self.t[a:b]
+            c0 = time.perf_counter()
+            # Step 1: ω_b and α_b at the samples (α differentiated from ω unless measured).
+            w = np.asfortranarray(self.omega_in[a:b])
+            al = np.asfortranarray(self.alpha_in[a:b]) if self.alpha_in is not None else angular.alpha_from_omega(tt, w)
+            self.omega[o : e + 1] = w[o - a : e + 1 - a]
+            self.alpha[o : e + 1] = al[o - a : e + 1 - a]
+            self.flag(i, 1, self.alpha[o : e + 1], o, " (the angular acceleration estimated from the gyro)")
+            c0 = self.tick(i, 1, c0)
+            # Step 2: quaternions, from q₀ on span 0, relative to the span's first sample on the others.
+            rates = attitude.BodyRates(tt, w, al, self.from_alpha)
+            dq = attitude.increments(rates, self.method)[s - a : e - a]
+            start = self.q0 if i == 0 else _IDENTITY
+            quat.cumulative_product(start, dq, out=self.quaternion[o : e + 1], include_first=(i == 0))
+            self.tick(i, 2, c0)
 
-    With ``upto``, only the first ``upto`` samples after each boundary (the context
-    the span before needs); :func:`_kinematics_span` does the rest in parallel.
-    """
-    for s, e in spans[1:]:
-        hi = e + 1 if upto is None else min(s + 1 + upto, e + 1)
-        out.quaternion[s + 1 : hi] = quat.multiply(out.quaternion[s], out.quaternion[s + 1 : hi])
-        out._stitched[s] = hi
+    def chain_attitude(self) -> None:
+        """Absolute q at every span start, and the context quaternions each span reads."""
+        sp = self.spans
+        for i in range(1, len(sp)):
+            rel = self.quaternion[sp[i][0]].copy()  # relative to span i−1's start (absolute for i = 1)
+            self.left[i] = rel if self.left[i - 1] is None else quat.multiply(self.left[i - 1], rel)
+        n = self.t.shape[0]
+        for i in range(len(sp)):
+            a, b = spans.context(sp[i], n)
+            o, e = self.own(i)
+            if a < o:
+                self.heads[i] = self.absolute(i - 1, a, o)
+            if e + 1 < b:
+                self.tails[i] = self.absolute(i + 1, e + 1, b)
 
+    # -- steps 3, 4 and 5, per span ------------------------------------------------------
+    def steps_3_5(self, i: int, sp: tuple[int, int]) -> None:
+        with np.errstate(all="ignore"):
+            s, e = sp
+            o, _ = self.own(i)
+            a, b = spans.context(sp, self.t.shape[0])
+            c0 = time.perf_counter()
+            q = self.quaternion[o : e + 1]
+            if self.left[i] is not None:
+                q[:] = quat.multiply(self.left[i], q)
+            self.flag(i, 2, q, o)
+            c0 = self.tick(i, 2, c0)
+            # Step 3: direction cosines (and |q|), Euler angles of the chosen sequence.
+            frames.dcm_from_quaternion(q, out=self.dcm9[:, :, o : e + 1], norm_out=self.quaternion_norm[o : e + 1])
+            c = np.moveaxis(self.dcm9[:, :, o : e + 1], -1, 0)
+            self.flag(i, 3, self.quaternion_norm[o : e + 1], o, " (|q|² overflows)")
+            if self.euler is not None:
+                euler.angles_from_dcm(c, q, self.euler_seq, out=self.euler[o : e + 1])
+            c0 = self.tick(i, 3, c0)
+            # Step 4: ω, α and the accelerometer in inertial axes (context samples: their own small DCMs).
+            frames.inertial_from_body(c, self.omega[o : e + 1], out=self.angular_velocity[o : e + 1])
+            frames.inertial_from_body(c, self.alpha[o : e + 1], out=self.angular_acceleration[o : e + 1])
+            f = np.asfortranarray(self.acc_b[a:b])
+            acc = np.empty((b - a, 3), order="F")
+            for lo, hi, dcm in ((a, o, self.heads[i]), (o, e + 1, c), (e + 1, b, self.tails[i])):
+                if hi > lo:
+                    m = dcm if dcm is c else frames.dcm_from_quaternion(dcm)
+                    frames.inertial_acceleration(m, f[lo - a : hi - a], self.accel_kind, self.g, out=acc[lo - a : hi - a])
+            self.acceleration[o : e + 1] = acc[o - a : e + 1 - a]
+            self.flag(i, 4, self.angular_velocity[o : e + 1], o)
+            self.flag(i, 4, self.angular_acceleration[o : e + 1], o)
+            self.flag(i, 4, self.acceleration[o : e + 1], o, " (inertial acceleration)")
+            c0 = self.tick(i, 4, c0)
+            # Step 5: velocity and position relative to sample s (absolute after chaining).
+            translation.velocity_position(self.t[a:b], acc, s - a, e - a,
+                                          v_out=self.velocity[s + 1 : e + 1], p_out=self.position[s + 1 : e + 1])
+            if i == 0:
+                self.velocity[0] = 0.0
+                self.position[0] = 0.0
+            self.tick(i, 5, c0)
 
-def _kinematics_span(sp, t, acc_b, accel_kind, g, out: _Outputs) -> None:
-    """Steps 3–5 on [s, e]: DCM, Euler angles, inertial axes, v and p relative to sample s."""
-    s, e = sp
-    n = t.shape[0]
-    a, b = _context(sp, n)
-    q = out.quaternion
-    done = out._stitched.get(s)
-    if done is not None and done < e + 1:
-        q[done : e + 1] = quat.multiply(q[s], q[done : e + 1])
-    hi = e + 1 if e == n - 1 else e  # the shared boundary sample is written by the later span
-    # DCM straight into the result for [s, hi); the few context samples on each side
-    # (needed only for the slopes of a(t)) get their own small DCMs.
-    quat.to_dcm(q[s:hi], out=out.dcm9[:, :, s:hi], norm_out=out.quaternion_norm[s:hi])
-    c = np.moveaxis(out.dcm9[:, :, s:hi], -1, 0)
-    translation.rotate(c, out.omega[s:hi], out=out.angular_velocity[s:hi])
-    translation.rotate(c, out.alpha[s:hi], out=out.angular_acceleration[s:hi])
-    if out.euler is not None:
-        euler.angles_from_dcm(c, q[s:hi], out.euler_seq, out=out.euler[s:hi])
-    f = np.asfortranarray(acc_b[a:b])
-    acc_i = np.empty((b - a, 3), order="F")
-    for lo, up, dcm in ((a, s, None), (s, hi, c), (hi, b, None)):
-        if up > lo:
-            dcm = quat.to_dcm(q[lo:up]) if dcm is None else dcm
-            translation.inertial_acceleration(dcm, f[lo - a : up - a], accel_kind, g, out=acc_i[lo - a : up - a])
-    out.acceleration[s:hi] = acc_i[s - a : hi - a]
-    # Velocity and position relative to sample s, with v(t_s) = 0; the span's true
-    # v(t_s), p(t_s) and v(t_s)(t − t_s) are added when stitching.  Sample s itself
-    # belongs to the span before (it is 0 relative to this span).
-    interp = Hermite(t[a:b], acc_i)
-    dv = interp.increments(s - a, e - a)
-    v_rel = np.empty((e - s + 1, 3), order="F")
-    v_rel[0] = 0.0
-    np.cumsum(dv, axis=0, out=v_rel[1:])
-    dp = interp.double_increments(v_rel[:-1], s - a, e - a)
-    np.cumsum(dp, axis=0, out=out.position[s + 1 : e + 1])
-    out.velocity[s + 1 : e + 1] = v_rel[1:]
-    if s == 0:
-        out.velocity[0] = 0.0
-        out.position[0] = 0.0
+    def chain_translation(self, v0: np.ndarray, p0: np.ndarray) -> None:
+        """Absolute v and p at every span start, in order."""
+        v, p = np.asarray(v0, float), np.asarray(p0, float)
+        t = self.t
+        for s, e in self.spans:
+            self.starts.append((v, p))
+            v, p = v + self.velocity[e], p + v * (t[e] - t[s]) + self.position[e]
 
-
-def _stitch_translation(spans, t, out: _Outputs, v0, p0) -> None:
-    """Absolute v and p: add each span's starting v, p and v (t − t_s), in order."""
-    vs = np.asarray(v0, dtype=float)
-    ps = np.asarray(p0, dtype=float)
-    for s, e in spans:
-        k = 0 if s == 0 else 1
-        if s > 0:
-            vs, ps = out.velocity[s].copy(), out.position[s].copy()  # absolute: stitched already
-        v = out.velocity[s + k : e + 1]
-        p = out.position[s + k : e + 1]
-        p += ps
-        for i in range(3):
-            if vs[i] != 0.0:
-                p[:, i] += vs[i] * (t[s + k : e + 1] - t[s])
-        v += vs
-
-
-def _alpha_estimator(window_s: float | None):
-    """How α_b is obtained from sampled ω_b when it was not measured.
-
-    ``None``: the 5-point Lagrange derivative (4th order, no smoothing: for clean
-    or synthetic data).  A window (s): a Savitzky–Golay cubic fit over that span
-    (scipy), which needs uniform sampling.
-    """
-
-    def estimate(t: np.ndarray, w: np.ndarray) -> np.ndarray:
-        if window_s is None:
-            return node_derivative(t, w)
-        from scipy.signal import savgol_filter
-
-        dt = np.diff(t)
-        h = float(np.median(dt))
-        if np.max(np.abs(dt - h)) > 1e-6 * h:
-            raise InputError(
-                "alpha_window needs uniform sampling (the smoothing derivative is a Savitzky–Golay "
-                "filter); resample the trial or use alpha_window=None"
-            )
-        n = int(round(window_s / h)) | 1
-        if n < 5 or n > t.shape[0]:
-            raise InputError(
-                f"alpha_window = {window_s} s spans {n} samples; it needs 5 to {t.shape[0]} samples"
-            )
-        return savgol_filter(w, n, 3, deriv=1, delta=h, axis=0, mode="interp")
-
-    return estimate
-
-
-@dataclass(frozen=True, eq=False)
-class Reconstruction:
-    """Inertial kinematics reconstructed from a :class:`Trial`.
-
-    All arrays share the trial's time base (N samples).  Frames: inertial axes
-    unless the name ends in ``_body``.  Quaternions are scalar first, body →
-    inertial.
-
-    Attributes
-    ----------
-    time : (N,) s
-    position : (N, 3) m
-    velocity : (N, 3) m/s
-    acceleration : (N, 3) m/s², kinematic (gravity removed)
-    quaternion : (N, 4) wxyz, as integrated: its norm is carried, not renormalised
-    quaternion_norm : (N,) |q|, the integrator's norm diagnostic (1 for a unit q₀ and exact arithmetic)
-    dcm : (N, 3, 3) body → inertial, ``v_i = dcm @ v_b``, orthonormal (rotation of q/|q|)
-    angular_velocity, angular_acceleration : (N, 3) rad/s, rad/s², inertial axes
-    angular_velocity_body, angular_acceleration_body : (N, 3) rad/s, rad/s², body axes
-    method : str
-    gravity : (3,) m/s², inertial
-    trial : Trial (the input; with gyro bias removed if a bias was applied)
-    initial : InitialState (as used, e.g. after levelling)
-    settings : dict, everything needed to reproduce this result
-    """
-
-    time: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    quaternion: np.ndarray
-    quaternion_norm: np.ndarray
-    dcm: np.ndarray
-    angular_velocity: np.ndarray
-    angular_acceleration: np.ndarray
-    angular_velocity_body: np.ndarray
-    angular_acceleration_body: np.ndarray
-    method: str
-    gravity: np.ndarray
-    trial: Trial
-    initial: InitialState
-    settings: dict[str, Any] = field(default_factory=dict)
-    _cache: dict = field(default_factory=dict, repr=False)
-
-    @property
-    def n(self) -> int:
-        """Number of samples."""
-        return int(self.time.shape[0])
-
-    def euler(self, seq: str = "ZYX") -> np.ndarray:
-        """Euler angles (rad), (N, 3), in ``seq`` order (scipy sequence strings).
-
-        Angles are wrapped (first and third in (−π, π]); at exact gimbal lock the
-        third is set to zero (see :meth:`singularity_distance`).
-        """
-        key = ("euler", seq)
-        if key not in self._cache:
-            self._cache[key] = euler.angles(self.quaternion, seq)
-        return self._cache[key]
-
-    def euler_rate(self, seq: str = "ZYX") -> np.ndarray:
-        """Euler-angle rates (rad/s), (N, 3): ``J(θ)⁻¹ ω_b``, analytic, not differenced."""
-        key = ("rate", seq)
-        if key not in self._cache:
-            self._cache[key] = euler.rates(self.euler(seq), self.angular_velocity_body, seq)
-        return self._cache[key]
-
-    def euler_accel(self, seq: str = "ZYX") -> np.ndarray:
-        """Euler-angle accelerations (rad/s²), (N, 3): ``J⁻¹(α_b − J̇ θ̇)``, analytic."""
-        key = ("accel", seq)
-        if key not in self._cache:
-            self._cache[key] = euler.accelerations(
-                self.euler(seq), self.angular_velocity_body, self.angular_acceleration_body, seq
-            )
-        return self._cache[key]
-
-    def singularity_distance(self, seq: str = "ZYX") -> np.ndarray:
-        """Distance to gimbal lock of ``seq`` (rad), (N,): 0 at lock, π/2 farthest."""
-        return euler.singularity_distance(self.euler(seq), seq)
+    def add_starts(self, i: int, sp: tuple[int, int]) -> None:
+        """Phase C: v += v_s, p += p_s + v_s (t − t_s) on span i's own samples."""
+        with np.errstate(all="ignore"):
+            c0 = time.perf_counter()
+            s, e = sp
+            o, _ = self.own(i)
+            v0, p0 = self.starts[i]
+            v, p = self.velocity[o : e + 1], self.position[o : e + 1]
+            dt = self.t[o : e + 1] - self.t[s]
+            for k in range(3):
+                v[:, k] += v0[k]
+                if v0[k] != 0.0:
+                    p[:, k] += v0[k] * dt
+                p[:, k] += p0[k]
+            self.flag(i, 5, v, o)
+            self.flag(i, 5, p, o)
+            self.tick(i, 5, c0)
 
 
 def _vec(name: str, v: Sequence[float], size: int = 3) -> np.ndarray:
@@ -396,7 +285,7 @@ def _prepare(
 def reconstruct(
     trial: Trial,
     initial: InitialState | None = None,
-    method: str = "magnus4",
+    method: str = DEFAULT_METHOD,
     gravity: Sequence[float] = DEFAULT_GRAVITY,
     *,
     alpha_window: float | None = None,
@@ -405,6 +294,8 @@ def reconstruct(
     level_from_rest: bool = False,
     start: float | None = None,
     euler_seq: str | None = "ZYX",
+    workers: int | None = None,
+    timings: dict[str, float] | None = None,
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -445,10 +336,25 @@ def reconstruct(
         Euler sequence whose angles are computed with the reconstruction
         (Becker's step 3); any other sequence is computed on first request by
         :meth:`Reconstruction.euler`.  None skips it.
+    workers : int, optional
+        Threads that share the spans (:mod:`strapdown.spans`); None uses every
+        core this process may run on, 1 runs on the calling thread only.  The
+        result does not depend on it beyond rounding (1e-13).
+    timings : dict, optional
+        If given, filled with the seconds spent in each step (``"step1"`` …
+        ``"step5"``, summed over spans and threads) and the wall time of the
+        whole call (``"total"``), for profiling.
 
     Returns
     -------
     Reconstruction
+
+    Raises
+    ------
+    InputError
+        Bad options, a gap or near-duplicate stamp in the time base
+        (:func:`strapdown.grid.check_steps`), or a step whose result overflows
+        (naming the step and the sample).
 
     Examples
     --------
@@ -458,37 +364,41 @@ def reconstruct(
     >>> float(sd.quaternion.angle_between(rec.quaternion, sc.truth.quaternion).max()) < 1e-7
     True
     """
-    if method not in attitude.METHODS:
-        raise InputError(f"unknown method {method!r}; choose one of {attitude.METHODS}")
+    wall = time.perf_counter()
+    if method not in METHODS:
+        raise InputError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
     if euler_seq is not None:
         euler.check_sequence(euler_seq)
     trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
-    n = t.shape[0]
-    # Every step works column by column; the spans copy their slices to column-major
-    # (N, 3) arrays, in parallel, which makes the pipeline about twice as fast at N = 1e6.
-    acc_b = trial.accel
+    check_steps(t, trial.name)
     alpha_meas = trial.angular_accel
-    # Step 1: body angular velocity (integrated from α if that is all we have).
-    if trial.gyro is not None:
-        omega, from_alpha = trial.gyro, False
-    else:
-        omega = attitude.omega_from_alpha(t, np.asfortranarray(alpha_meas), initial.angular_velocity)
-        from_alpha = True
-    if alpha_meas is None and alpha_window is not None:
-        alpha_meas = _alpha_estimator(alpha_window)(t, omega)  # global: its window may be long
-    spans = _spans(n)
-    if len(spans) > 1:
-        _keep_freed_memory()
-    out = _Outputs(n, euler_seq)
-    run = _run_parallel if len(spans) > 1 else _run_serial
-    # Steps 1–2 per span: rates between samples, increments, chained quaternions.
-    run(spans, lambda sp: _attitude_span(sp, t, omega, alpha_meas, from_alpha, method, initial.orientation, out))
-    _stitch_attitude(spans, out, upto=_CONTEXT)
-    check_finite("angular_accel (estimated)", out.alpha, trial.name)
-    # Steps 3–5 per span: DCM, Euler angles, inertial axes, velocity and position.
-    run(spans, lambda sp: _kinematics_span(sp, t, acc_b, trial.accel_kind, g, out))
-    _stitch_translation(spans, t, out, initial.velocity, initial.position)
+    # Step 1, where it cannot be cut into spans: ω from α is one running integral, and a
+    # smoothing window for α may be longer than a span.
+    with np.errstate(all="ignore"):
+        if trial.gyro is not None:
+            omega, from_alpha = trial.gyro, False
+        else:
+            omega = angular.omega_from_alpha(t, np.asfortranarray(alpha_meas), initial.angular_velocity)
+            from_alpha = True
+        if alpha_meas is None and alpha_window is not None:
+            alpha_meas = angular.alpha_from_omega(t, omega, alpha_window)
+    plan = spans.plan(t.shape[0])
+    p = _Pipeline(t, omega, alpha_meas, from_alpha, trial.accel, trial.accel_kind, g, method,
+                  np.asarray(initial.orientation, dtype=float), euler_seq, plan)
+    pool = spans.pool_for(len(plan), workers)
+    try:
+        spans.run(pool, plan, p.steps_1_2)  # steps 1–2
+        p.raise_problems(trial.name)
+        p.chain_attitude()
+        spans.run(pool, plan, p.steps_3_5)  # steps 3–5
+        p.raise_problems(trial.name)
+        p.chain_translation(initial.velocity, initial.position)
+        spans.run(pool, plan, p.add_starts)
+        p.raise_problems(trial.name)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True)
     settings = {
         "method": method,
         "gravity_m_s2": g.tolist(),
@@ -500,19 +410,19 @@ def reconstruct(
         "start_s": None if start is None else float(start),
         **info,
     }
-    cache = {} if euler_seq is None else {("euler", euler_seq): out.euler}
-    return Reconstruction(
+    cache = {} if euler_seq is None else {("euler", euler_seq): p.euler}
+    rec = Reconstruction(
         time=t,
-        position=out.position,
-        velocity=out.velocity,
-        acceleration=out.acceleration,
-        quaternion=out.quaternion,
-        quaternion_norm=out.quaternion_norm,
-        dcm=np.moveaxis(out.dcm9, -1, 0),
-        angular_velocity=out.angular_velocity,
-        angular_acceleration=out.angular_acceleration,
-        angular_velocity_body=out.omega,
-        angular_acceleration_body=out.alpha,
+        position=p.position,
+        velocity=p.velocity,
+        acceleration=p.acceleration,
+        quaternion=p.quaternion,
+        quaternion_norm=p.quaternion_norm,
+        dcm=np.moveaxis(p.dcm9, -1, 0),
+        angular_velocity=p.angular_velocity,
+        angular_acceleration=p.angular_acceleration,
+        angular_velocity_body=p.omega,
+        angular_acceleration_body=p.alpha,
         method=method,
         gravity=g,
         trial=trial,
@@ -520,6 +430,11 @@ def reconstruct(
         settings=settings,
         _cache=cache,
     )
+    if timings is not None:
+        for k in range(1, 6):
+            timings[f"step{k}"] = sum(c.get(k, 0.0) for c in p.clock)
+        timings["total"] = time.perf_counter() - wall
+    return rec
 
 
 def integrate_euler(
@@ -543,8 +458,10 @@ def integrate_euler(
     """
     euler.check_sequence(seq)
     trial, initial, _, _ = _prepare(trial, initial, DEFAULT_GRAVITY, gyro_bias, rest, False)
+    check_steps(trial.time, trial.name)
     rates = attitude.body_rates(
-        trial.time, trial.gyro, trial.angular_accel, initial.angular_velocity, _alpha_estimator(alpha_window)
+        trial.time, trial.gyro, trial.angular_accel, initial.angular_velocity,
+        lambda t, w: angular.alpha_from_omega(t, w, alpha_window),
     )
     theta0 = euler.angles(np.asarray(initial.orientation)[None], seq)[0]
     return euler.integrate(trial.time, rates.omega, rates.at(0.5), theta0, seq, threshold_rad)

@@ -18,7 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["node_derivative", "Hermite"]
+from .grid import uniform_step
+
+__all__ = ["node_derivative", "Hermite", "LocalPolynomial"]
+
+#: d/dt at nodes 0 and 1 of the stencil t = 0, h, …, 4h, in units of 1/h (exact for quartics).
+_END_WEIGHTS = (np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0, np.array([-3.0, -10.0, 18.0, -6.0, 1.0]) / 12.0)
 
 
 def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray:
@@ -51,9 +56,8 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
     y = np.asarray(y, dtype=float)
     n = t.shape[0]
     m = min(points, n)
-    dt = np.diff(t)
-    h = float(t[-1] - t[0]) / (n - 1)  # the mean step: equals every step on a uniform grid
-    if m == 5 and n >= 10 and np.max(np.abs(dt - h)) <= 1e-9 * h:
+    h = uniform_step(t) if (m == 5 and n >= 10) else None
+    if h is not None:
         # Uniform grid: the centred stencil on shifted slices, ~30× faster than
         # the general weights below; the ends use the general one-sided weights.
         out = np.empty_like(y)
@@ -63,8 +67,10 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
                 out[2:-2, c] = np.convolve(y[:, c], kern, mode="valid")
         else:
             out[2:-2] = np.convolve(y, kern, mode="valid")
-        out[:2] = node_derivative(t[:5], y[:5], 5)[:2]
-        out[-2:] = node_derivative(t[-5:], y[-5:], 5)[-2:]
+        # One-sided 5-point weights of the two end nodes (the same in units of h at both ends).
+        for r, w in enumerate(_END_WEIGHTS):
+            out[r] = np.tensordot(w, y[:5], axes=1) / h
+            out[-1 - r] = np.tensordot(-w, y[-1:-6:-1], axes=1) / h
         return out
     k = np.arange(n)
     start = np.clip(k - m // 2, 0, n - m)
@@ -200,8 +206,7 @@ class LocalPolynomial:
         k = np.arange(n - 1)
         self.start = np.clip(k - (m // 2 - 1), 0, n - m)
         dt = self.h
-        hm = float(self.t[-1] - self.t[0]) / (n - 1)  # mean step (a median would cost a sort)
-        self.uniform = bool(np.max(np.abs(dt - hm)) <= 1e-9 * hm)
+        self.uniform = uniform_step(self.t) is not None
         if self.uniform:
             # Node positions in units of h depend only on where the stencil starts
             # relative to the interval: at most m distinct patterns.

@@ -1,0 +1,148 @@
+"""What a reconstruction returns: :class:`Reconstruction` (read-only arrays, lazy Euler outputs, extras)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import euler
+from .trial import InitialState, Trial
+
+__all__ = ["Reconstruction"]
+
+_ARRAYS = ("time", "position", "velocity", "acceleration", "quaternion", "quaternion_norm", "dcm",
+           "angular_velocity", "angular_acceleration", "angular_velocity_body", "angular_acceleration_body",
+           "gravity")
+
+
+def _readonly(a: Any) -> Any:
+    if isinstance(a, np.ndarray):
+        a = a.view()
+        a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Reconstruction:
+    """Inertial kinematics reconstructed from a :class:`Trial`; every array is read-only.
+
+    All arrays share the trial's time base (N samples).  Frames: inertial axes
+    unless the name ends in ``_body``.  Quaternions are scalar first, body →
+    inertial.
+
+    Attributes
+    ----------
+    time : (N,) s
+    position : (N, 3) m
+    velocity : (N, 3) m/s
+    acceleration : (N, 3) m/s², kinematic (gravity removed)
+    quaternion : (N, 4) wxyz, as integrated: its norm is carried, not renormalised
+    quaternion_norm : (N,) |q|, the integrator's norm diagnostic (1 for a unit q₀ and exact arithmetic)
+    dcm : (N, 3, 3) body → inertial, ``v_i = dcm @ v_b``, orthonormal (rotation of q/|q|)
+    angular_velocity, angular_acceleration : (N, 3) rad/s, rad/s², inertial axes
+    angular_velocity_body, angular_acceleration_body : (N, 3) rad/s, rad/s², body axes
+    method : str
+    gravity : (3,) m/s², inertial
+    trial : Trial (the input; with gyro bias removed if a bias was applied)
+    initial : InitialState (as used, e.g. after levelling)
+    settings : dict, everything needed to reproduce this result
+    extras : mapping of optional results (read-only), each also an attribute:
+        ``rec.extras["stance"]`` is ``rec.stance``.  Add-ons (aids, mounting,
+        uncertainty) return ``rec.with_extras(name=value)`` instead of new fields.
+
+    Examples
+    --------
+    >>> import strapdown as sd
+    >>> rec = sd.reconstruct(sd.scenarios.get("sled").trial)
+    >>> rec.position.flags.writeable, rec.euler("ZYX").flags.writeable
+    (False, False)
+    >>> rec.with_extras(note=1.5).note
+    1.5
+    """
+
+    time: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    quaternion: np.ndarray
+    quaternion_norm: np.ndarray
+    dcm: np.ndarray
+    angular_velocity: np.ndarray
+    angular_acceleration: np.ndarray
+    angular_velocity_body: np.ndarray
+    angular_acceleration_body: np.ndarray
+    method: str
+    gravity: np.ndarray
+    trial: Trial
+    initial: InitialState
+    settings: dict[str, Any] = field(default_factory=dict)
+    _cache: dict = field(default_factory=dict, repr=False)
+    extras: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in _ARRAYS:
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
+        object.__setattr__(self, "_cache", {k: _readonly(v) for k, v in self._cache.items()})
+        object.__setattr__(self, "extras", {k: _readonly(v) for k, v in dict(self.extras).items()})
+
+    def __getattr__(self, name: str) -> Any:
+        # Only reached when normal lookup fails: optional results live in ``extras``.
+        extras = self.__dict__.get("extras")
+        if extras is not None and name in extras:
+            return extras[name]
+        raise AttributeError(f"{type(self).__name__} has no attribute '{name}'")
+
+    def with_extras(self, **values: Any) -> "Reconstruction":
+        """A copy with optional results added to :attr:`extras` (arrays made read-only)."""
+        clash = [k for k in values if k in self.__dataclass_fields__ or hasattr(type(self), k)]
+        if clash:
+            raise ValueError(f"extras may not shadow Reconstruction attributes: {', '.join(clash)}")
+        return replace(self, extras={**self.extras, **values}, _cache=dict(self._cache))
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.time.shape[0])
+
+    def _cached(self, key: tuple, make) -> np.ndarray:
+        if key not in self._cache:
+            self._cache[key] = _readonly(make())
+        return self._cache[key]
+
+    def euler(self, seq: str = "ZYX") -> np.ndarray:
+        """Euler angles (rad), (N, 3), in ``seq`` order (scipy sequence strings).
+
+        First and third angle in (−π, π]; the middle one in [−π/2, π/2]
+        (Tait–Bryan) or [0, π] (proper Euler).  At gimbal lock the third is set
+        to zero, as scipy does (see :meth:`euler_singular`).
+        """
+        return self._cached(("euler", seq), lambda: euler.angles(self.quaternion, seq))
+
+    def euler_singular(self, seq: str = "ZYX") -> np.ndarray:
+        """(N,) bool: samples at gimbal lock of ``seq``, where Euler rates and accelerations are NaN.
+
+        True where :meth:`singularity_distance` ≤ :data:`strapdown.euler.LOCK_TOLERANCE`
+        (1e-7 rad): there only θ₁ ± θ₃ is determined, not θ̇₁ and θ̇₃ on their own.
+        """
+        return self._cached(("singular", seq), lambda: euler.singular(self.euler(seq), seq))
+
+    def euler_rate(self, seq: str = "ZYX") -> np.ndarray:
+        """Euler-angle rates (rad/s), (N, 3): ``J(θ)⁻¹ ω_b``, analytic, not differenced.
+
+        NaN (all three) exactly where :meth:`euler_singular` is True, finite elsewhere.
+        """
+        return self._cached(("rate", seq), lambda: euler.rates(self.euler(seq), self.angular_velocity_body, seq))
+
+    def euler_accel(self, seq: str = "ZYX") -> np.ndarray:
+        """Euler-angle accelerations (rad/s²), (N, 3): ``J⁻¹(α_b − J̇ θ̇)``, analytic.
+
+        NaN (all three) exactly where :meth:`euler_singular` is True.
+        """
+        return self._cached(("accel", seq), lambda: euler.accelerations(
+            self.euler(seq), self.angular_velocity_body, self.angular_acceleration_body, seq))
+
+    def singularity_distance(self, seq: str = "ZYX") -> np.ndarray:
+        """Distance to gimbal lock of ``seq`` (rad), (N,): 0 at lock, π/2 farthest."""
+        return self._cached(("distance", seq), lambda: euler.singularity_distance(self.euler(seq), seq))
