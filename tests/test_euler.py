@@ -53,14 +53,100 @@ def test_rates_and_accelerations_match_finite_differences_of_the_exact_angles(se
     np.testing.assert_allclose(acc[1:-1][ok], fd_acc[ok], atol=5e-2, rtol=1e-3)
 
 
-def test_reconstruction_euler_outputs_use_the_analytic_formulas():
+def test_pure_pitch_euler_rates_and_accelerations_are_the_body_y_rates():
+    # The sled head only pitches about body y (ω_x = ω_z = 0 exactly), so the reconstructed
+    # quaternion has x = z = 0, ψ = φ = 0, and ZYX gives θ̇ = (0, ω_y, 0), θ̈ = (0, α_y, 0).
     sc = sd.scenarios.get("sled")
     rec = sd.reconstruct(sc.trial, sc.initial)
     e = rec.euler("ZYX")
-    np.testing.assert_allclose(rec.euler_rate("ZYX"), E.rates(e, rec.angular_velocity_body, "ZYX"))
-    # Pure pitch: θ̇ is ω_y, θ̈ is α_y.
-    np.testing.assert_allclose(rec.euler_rate("ZYX")[:, 1], sc.truth.angular_velocity_body[:, 1], atol=1e-9)
-    np.testing.assert_allclose(rec.euler_accel("ZYX")[:, 1], sc.truth.angular_acceleration_body[:, 1], atol=1e-4)
+    assert np.all(e[:, [0, 2]] == 0.0)
+    rate, acc = rec.euler_rate("ZYX"), rec.euler_accel("ZYX")
+    assert np.all(rate[:, [0, 2]] == 0.0) and np.all(acc[:, [0, 2]] == 0.0)
+    np.testing.assert_allclose(rate[:, 1], rec.angular_velocity_body[:, 1], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(acc[:, 1], rec.angular_acceleration_body[:, 1], rtol=1e-15, atol=1e-300)
+    # and the same pitch angle is the middle angle of ZYX and of the extrinsic xyz, reversed
+    np.testing.assert_allclose(rec.euler("xyz")[:, 1], e[:, 1], rtol=0, atol=1e-15)  # DCM vs quaternion formula
+
+
+PROPER = [s for s in SEQS if s[0].lower() == s[2].lower()]
+
+
+@pytest.mark.parametrize("seq", PROPER)
+def test_proper_euler_middle_angle_of_an_upside_down_sensor_is_plus_pi(seq):
+    # Half a turn about the axis that is neither the first nor the middle one puts θ₂ at exactly π.
+    (a, b, _), _ = E.intrinsic_axes(seq)
+    axis = 3 - a - b
+    q = np.zeros((3, 4))
+    q[:, 1 + axis] = 1.0
+    q[1] = [np.cos(0.2), 0, 0, 0]
+    q[1, 1 + a] = np.sin(0.2)  # then turn about the first axis: θ₂ stays π
+    q[1] = Q.multiply(q[1], q[0])
+    q[2] = -q[0]  # the other sign of the same rotation
+    ang = E.angles(q, seq)
+    assert np.all(ang[:, 1] == np.pi)
+    assert np.all(E.singular(ang, seq))
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_angles_lie_in_their_documented_ranges(seq):
+    q = np.random.default_rng(4).normal(size=(20000, 4))
+    ang = E.angles(q, seq)
+    assert np.all((ang[:, [0, 2]] > -np.pi) & (ang[:, [0, 2]] <= np.pi))
+    lo, hi = (0.0, np.pi) if seq[0].lower() == seq[2].lower() else (-np.pi / 2, np.pi / 2)
+    assert np.all((ang[:, 1] >= lo) & (ang[:, 1] <= hi))
+    # −π never comes back: a half turn about the first axis gives +π, as scipy does
+    half = np.zeros(4)
+    half[1 + "xyz".index(seq[0].lower())] = 1.0  # half a turn about the sequence's first axis
+    assert E.angles(half[None], seq)[0, 0] == np.pi
+
+
+@pytest.mark.parametrize("seq", ["ZYX", "XYZ", "yxz", "zyx"])
+@pytest.mark.parametrize("d", [1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1])
+def test_dcm_path_keeps_full_precision_near_lock(seq, d):
+    # The in-pipeline DCM formula hands over to the quaternion method near lock: no digits lost.
+    rng = np.random.default_rng(5)
+    n = 500
+    th = np.stack([rng.uniform(-3, 3, n), (np.pi / 2 - d) * rng.choice([-1.0, 1.0], n), rng.uniform(-3, 3, n)], 1)
+    q = E.to_quaternion(th, seq)
+    a_dcm = E.angles_from_dcm(Q.to_dcm(q), q, seq)
+    a_q = E.angles(q, seq)
+    diff = np.abs(a_dcm - a_q)
+    assert np.minimum(diff, 2 * np.pi - diff).max() <= 5e-14
+    assert Q.angle_between(E.to_quaternion(a_dcm, seq), q).max() <= 5e-14
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_rates_at_the_exact_lock_are_nan_and_flagged_finite_elsewhere(seq):
+    # Identity is the lock of every proper sequence; a quarter turn about the middle axis that
+    # of every Tait–Bryan one.  Put the lock at sample 0 and mid-trial.
+    (a, b, c), _ = E.intrinsic_axes(seq)
+    t = np.arange(201) * 0.01
+    w = np.zeros((t.size, 3))
+    w[:, b] = 0.5  # turn about the middle axis: passes through the lock at t = 1 s
+    w[:, a] = 0.2
+    tb = a != c
+    lock_angle = np.pi / 2 if tb else 0.0
+    theta0 = lock_angle - 0.5
+    q0 = np.zeros(4)
+    q0[0], q0[1 + b] = np.cos(theta0 / 2), np.sin(theta0 / 2)
+    trial = sd.Trial(t, np.zeros((t.size, 3)), gyro=w, accel_kind="kinematic")
+    rec = sd.reconstruct(trial, sd.InitialState(orientation=q0), euler_seq=None)
+    flags = rec.euler_singular(seq)
+    rate, acc = rec.euler_rate(seq), rec.euler_accel(seq)
+    assert np.array_equal(np.isnan(rate).all(axis=1), flags) and np.array_equal(np.isnan(acc).all(axis=1), flags)
+    assert np.isfinite(rate[~flags]).all() and np.isfinite(acc[~flags]).all()
+    if not tb:  # identity start: proper sequences are locked at sample 0
+        rec0 = sd.reconstruct(trial, sd.InitialState(), euler_seq=None)
+        assert rec0.euler_singular(seq)[0] and np.isnan(rec0.euler_rate(seq)[0]).all()
+
+
+def test_tumble_lock_sample_is_the_one_flagged_sample():
+    sc = sd.scenarios.get("tumble")
+    rec = sd.reconstruct(sc.trial, sc.initial)
+    k = int(round(sc.params["lock_time_s"] * sc.params["rate_hz"]))
+    assert np.flatnonzero(rec.euler_singular("ZYX")).tolist() == [k]
+    assert np.isnan(rec.euler_rate("ZYX")[k]).all()
+    assert np.isfinite(np.delete(rec.euler_rate("ZYX"), k, axis=0)).all()
 
 
 def test_singularity_distance_is_the_gap_of_the_middle_angle_to_lock():
@@ -70,8 +156,12 @@ def test_singularity_distance_is_the_gap_of_the_middle_angle_to_lock():
     np.testing.assert_allclose(E.singularity_distance(pe, "ZXZ"), [0.3, np.pi - 3.0, 0.0], atol=1e-7)
 
 
-def test_unknown_sequence_is_a_clear_error():
-    with pytest.raises(ValueError, match="unknown Euler sequence 'ZZX'"):
-        E.angles(np.array([[1.0, 0, 0, 0]]), "ZZX")
-    with pytest.raises(ValueError, match="unknown Euler sequence 'ZyX'"):
-        E.angles(np.array([[1.0, 0, 0, 0]]), "ZyX")
+@pytest.mark.parametrize("bad", ["ZZX", "ZyX", "ABC", "ZY", 3])
+def test_unknown_sequence_is_an_input_error(bad):
+    with pytest.raises(sd.InputError, match=f"unknown Euler sequence '{bad}'"):
+        E.angles(np.array([[1.0, 0, 0, 0]]), bad)
+    rec = sd.reconstruct(sd.scenarios.get("sled").trial)
+    with pytest.raises(sd.InputError, match="unknown Euler sequence"):
+        rec.euler(bad)
+    with pytest.raises(sd.InputError, match="unknown Euler sequence"):
+        sd.reconstruct(rec.trial, euler_seq=bad)

@@ -42,6 +42,8 @@ __all__ = [
     "rates",
     "accelerations",
     "singularity_distance",
+    "singular",
+    "LOCK_TOLERANCE",
     "jacobian",
     "to_quaternion",
     "EulerIntegration",
@@ -49,6 +51,11 @@ __all__ = [
 ]
 
 _AX = {"x": 0, "y": 1, "z": 2}
+#: sin θ₂ (Tait–Bryan) beyond which :func:`angles_from_dcm` hands over to the quaternion method.
+_NEAR_LOCK_SIN = math.cos(1e-2)
+#: Distance to gimbal lock (rad) within which a sample is :func:`singular`: the angles there
+#: follow the lock convention (third angle 0) and the Euler rates are NaN.
+LOCK_TOLERANCE = 1e-7
 SEQUENCES = tuple(
     s
     for base in ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "xyx", "xzx", "yxy", "yzy", "zxz", "zyz")
@@ -89,10 +96,16 @@ def angles(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np
     ``Rotation.as_euler`` uses, written column-wise in numpy: identical results
     (tested), about 3× faster at N = 1e6 because it skips scipy's per-call
     normalisation and copies.  It needs no unit norm (only atan2 of ratios).
-    Angles are wrapped to [−π, π); at gimbal lock (second angle within 1e-7 of
-    its singular value) the third angle is set to zero, as scipy does —
-    :func:`singularity_distance` reports lock explicitly.  ``out``, if given, is
-    an (N, 3) array to fill (for (N, 4) input).
+    The first and third angle are in (−π, π]; the middle one in [−π/2, π/2]
+    (Tait–Bryan) or [0, π] (proper Euler: a sensor upside down has θ₂ = π, not −π).
+    At gimbal lock (second angle within 1e-7 of its singular value) the third
+    angle is set to zero, as scipy does — :func:`singular` flags those samples.
+    ``out``, if given, is an (N, 3) array to fill (for (N, 4) input).
+
+    Examples
+    --------
+    >>> angles(np.array([[0.0, 1.0, 0.0, 0.0]]), "ZXZ")   # upside down about x: θ₂ = π
+    array([[0.        , 3.14159265, 0.        ]])
     """
     check_sequence(seq)
     q = np.asarray(q, dtype=float)
@@ -130,11 +143,17 @@ def angles(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np
     if not symmetric:
         out[:, third] *= sign
         second -= np.pi / 2
-    out[:, 1] = second
-    out += np.pi
-    np.remainder(out, 2.0 * np.pi, out=out)
-    out -= np.pi
+    out[:, 1] = second  # already in range: only the first and third angle wrap
+    for col in (0, 2):
+        _wrap(out[:, col])
     return out.reshape(lead + (3,))
+
+
+def _wrap(x: np.ndarray) -> None:
+    """Wrap angles (rad) in place to (−π, π]: ``π − ((π − x) mod 2π)``."""
+    np.subtract(np.pi, x, out=x)
+    np.remainder(x, 2.0 * np.pi, out=x)
+    np.subtract(np.pi, x, out=x)
 
 
 def angles_from_dcm(c: np.ndarray, q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np.ndarray:
@@ -146,9 +165,10 @@ def angles_from_dcm(c: np.ndarray, q: np.ndarray, seq: str = "ZYX", out: np.ndar
         θ₂ = atan2(ε C_ik, hypot(C_ii, C_ij)),  θ₁ = atan2(−ε C_jk, C_kk),  θ₃ = atan2(−ε C_ij, C_ii)
 
     four transcendental calls instead of the quaternion method's five plus a
-    wrap: 1.5× faster, equal to :func:`angles` within 1e-13 rad away from lock.
-    Samples within 1e-6 of lock, and proper Euler sequences, use :func:`angles`
-    on ``q`` so the lock convention (third angle 0) is the same.
+    wrap: 1.5× faster.  Its rounding grows like 4e-16/d rad at a distance d from
+    lock (the quaternion method's does not), so samples within 0.01 rad of lock,
+    and proper Euler sequences, use :func:`angles` on ``q``: the result equals
+    :func:`angles` to 5e-14 rad everywhere, with the same lock convention.
     """
     check_sequence(seq)
     lower = seq.lower()
@@ -167,7 +187,7 @@ def angles_from_dcm(c: np.ndarray, q: np.ndarray, seq: str = "ZYX", out: np.ndar
     out[:, 1] = np.arctan2(eps * cik, np.hypot(cii, cij))
     out[:, first] = np.arctan2(-eps * c[:, j, k], c[:, k, k])
     out[:, third] = np.arctan2(-eps * cij, cii)
-    near = np.abs(cik) > 1.0 - 1e-12  # within ~1.4e-6 rad of lock
+    near = np.abs(cik) > _NEAR_LOCK_SIN  # within 0.01 rad of lock
     if near.any():
         out[near] = angles(q[near], seq)
     return out
@@ -218,19 +238,49 @@ def _solve(j1, j2, j3, v):
     return x, det
 
 
+def singular(theta: np.ndarray, seq: str = "ZYX", tolerance: float = LOCK_TOLERANCE) -> np.ndarray:
+    """(...) bool: angles (..., 3) within ``tolerance`` rad of gimbal lock of ``seq``.
+
+    There ``det J`` vanishes: only θ₁ + θ₃ (or θ₁ − θ₃) is determined, so θ̇₁, θ̇₃
+    and every angle acceleration have no value.  :func:`rates` and
+    :func:`accelerations` return NaN on these samples and finite values elsewhere.
+
+    Examples
+    --------
+    >>> singular(np.array([[0.3, np.pi / 2, 0.0], [0.3, 1.5, 0.0]]), "ZYX")
+    array([ True, False])
+    """
+    return singularity_distance(theta, seq) <= tolerance
+
+
+def _undefined_at_lock(x: np.ndarray, theta: np.ndarray, seq: str) -> np.ndarray:
+    """NaN rows where :func:`singular`: the 1/det J there (1e15 rad/s or inf) means nothing."""
+    lock = singular(np.asarray(theta, dtype=float).reshape(-1, 3), seq)
+    if lock.any():
+        x[lock] = np.nan
+    return x
+
+
 def rates(theta: np.ndarray, omega_body: np.ndarray, seq: str = "ZYX") -> np.ndarray:
     """Euler-angle rates θ̇ (rad/s), shape (N, 3), from angles and body rates ω_b (rad/s).
 
-    Analytic: ``θ̇ = J(θ)⁻¹ ω_b`` (see the module docstring).  Unbounded at
-    gimbal lock (inf/NaN where ``det J = 0`` exactly).
+    Analytic: ``θ̇ = J(θ)⁻¹ ω_b`` (see the module docstring).  At gimbal lock
+    (:func:`singular`) the rates are undefined and returned as NaN (all three
+    components); everywhere else they are finite.
+
+    Examples
+    --------
+    >>> rates(np.array([[0.0, 0.0, 0.0]]), np.array([[0.1, 0.2, 0.3]]), "ZYX")   # level: ψ̇, θ̇, φ̇ = ω_z, ω_y, ω_x
+    array([[0.3, 0.2, 0.1]])
     """
     j1, j2, j3, _ = jacobian(theta, seq)
     x, _ = _solve(j1, j2, j3, np.asarray(omega_body, dtype=float).reshape(-1, 3))
-    return x[:, ::-1] if intrinsic_axes(seq)[1] else x
+    x = x[:, ::-1] if intrinsic_axes(seq)[1] else x
+    return _undefined_at_lock(np.ascontiguousarray(x), theta, seq)
 
 
 def accelerations(theta: np.ndarray, omega_body: np.ndarray, alpha_body: np.ndarray, seq: str = "ZYX") -> np.ndarray:
-    """Euler-angle accelerations θ̈ (rad/s²), shape (N, 3).
+    """Euler-angle accelerations θ̈ (rad/s²), shape (N, 3); NaN at gimbal lock like :func:`rates`.
 
     ``θ̈ = J⁻¹ (α_b − J̇ θ̇)`` with ``J̇ θ̇ = −θ̇₃ e_C × (θ̇₁ j₁ + θ̇₂ j₂) − θ̇₁ θ̇₂ (j₂ × j₁)``.
     """
@@ -240,7 +290,8 @@ def accelerations(theta: np.ndarray, omega_body: np.ndarray, alpha_body: np.ndar
     with np.errstate(invalid="ignore", over="ignore"):  # inf/NaN exactly at lock, by design
         jdot = -d[:, 2:3] * np.cross(e_c, d[:, 0:1] * j1 + d[:, 1:2] * j2) - (d[:, 0] * d[:, 1])[:, None] * np.cross(j2, j1)
         x, _ = _solve(j1, j2, j3, np.asarray(alpha_body, dtype=float).reshape(-1, 3) - jdot)
-    return x[:, ::-1] if intrinsic_axes(seq)[1] else x
+    x = x[:, ::-1] if intrinsic_axes(seq)[1] else x
+    return _undefined_at_lock(np.ascontiguousarray(x), theta, seq)
 
 
 def singularity_distance(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
