@@ -122,8 +122,7 @@ def test_rates_at_the_exact_lock_are_nan_and_flagged_finite_elsewhere(seq):
     (a, b, c), _ = E.intrinsic_axes(seq)
     t = np.arange(201) * 0.01
     w = np.zeros((t.size, 3))
-    w[:, b] = 0.5  # turn about the middle axis: passes through the lock at t = 1 s
-    w[:, a] = 0.2
+    w[:, b] = 0.5  # turn about the middle axis: exactly through the lock at t = 1 s (sample 100)
     tb = a != c
     lock_angle = np.pi / 2 if tb else 0.0
     theta0 = lock_angle - 0.5
@@ -135,6 +134,9 @@ def test_rates_at_the_exact_lock_are_nan_and_flagged_finite_elsewhere(seq):
     rate, acc = rec.euler_rate(seq), rec.euler_accel(seq)
     assert np.array_equal(np.isnan(rate).all(axis=1), flags) and np.array_equal(np.isnan(acc).all(axis=1), flags)
     assert np.isfinite(rate[~flags]).all() and np.isfinite(acc[~flags]).all()
+    assert np.flatnonzero(flags).tolist() == [100]
+    # |θ̇₂| = ω about the middle axis (its sign flips where the middle angle turns back at the lock)
+    np.testing.assert_allclose(np.abs(np.delete(rate, 100, axis=0)[:, 1]), 0.5, rtol=1e-12)
     if not tb:  # identity start: proper sequences are locked at sample 0
         rec0 = sd.reconstruct(trial, sd.InitialState(), euler_seq=None)
         assert rec0.euler_singular(seq)[0] and np.isnan(rec0.euler_rate(seq)[0]).all()

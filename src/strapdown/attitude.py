@@ -100,7 +100,15 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
     if method == "magnus4":
         w1 = rates.at(_G1)
         w2 = rates.at(_G2)
-        phi = 0.5 * h * (w1 + w2) + (np.sqrt(3.0) / 12.0) * h * h * quat.cross(w1, w2)
+        # φ = h/2 (ω₁ + ω₂) + (√3/12) h² (ω₁ × ω₂), column by column (F order, 1-D h: no broadcasting).
+        h1 = h[:, 0]
+        half_h = 0.5 * h1
+        c = (np.sqrt(3.0) / 12.0) * h1 * h1
+        phi = quat.cross(w1, w2)
+        for i in range(3):
+            col = phi[:, i]
+            col *= c
+            col += (w1[:, i] + w2[:, i]) * half_h
         return quat.exp_rotvec(phi)
     if method == "becker":
         w = rates.omega[:-1]

@@ -80,7 +80,7 @@ class _Pipeline:
         return (s if i == 0 else s + 1), e
 
     def tick(self, i: int, step: int, t0: float) -> float:
-        t1 = time.perf_counter()
+        t1 = time.thread_time()  # CPU time of this thread: waiting for a busy core does not count
         self.clock[i][step] = self.clock[i].get(step, 0.0) + (t1 - t0)
         return t1
 
@@ -114,7 +114,7 @@ class _Pipeline:
             o, _ = self.own(i)
             a, b = spans.context(sp, self.t.shape[0])
             tt = self.t[a:b]
-            c0 = time.perf_counter()
+            c0 = time.thread_time()
             # Step 1: ω_b and α_b at the samples (α differentiated from ω unless measured).
             w = np.asfortranarray(self.omega_in[a:b])
             al = np.asfortranarray(self.alpha_in[a:b]) if self.alpha_in is not None else angular.alpha_from_omega(tt, w)
@@ -150,10 +150,10 @@ class _Pipeline:
             s, e = sp
             o, _ = self.own(i)
             a, b = spans.context(sp, self.t.shape[0])
-            c0 = time.perf_counter()
+            c0 = time.thread_time()
             q = self.quaternion[o : e + 1]
             if self.left[i] is not None:
-                q[:] = quat.multiply(self.left[i], q)
+                quat.multiply(self.left[i], q, out=q)
             self.flag(i, 2, q, o)
             c0 = self.tick(i, 2, c0)
             # Step 3: direction cosines (and |q|), Euler angles of the chosen sequence.
@@ -196,7 +196,7 @@ class _Pipeline:
     def add_starts(self, i: int, sp: tuple[int, int]) -> None:
         """Phase C: v += v_s, p += p_s + v_s (t − t_s) on span i's own samples."""
         with np.errstate(all="ignore"):
-            c0 = time.perf_counter()
+            c0 = time.thread_time()
             s, e = sp
             o, _ = self.own(i)
             v0, p0 = self.starts[i]

@@ -150,12 +150,16 @@ class Hermite:
         The end-corrected trapezoid ``h/2 (y_k + y_{k+1}) + h²/12 (ẏ_k − ẏ_{k+1})``.
         """
         hi = self.h.shape[0] if hi is None else hi
-        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
-        inc = m[:-1] - m[1:]
-        inc *= h / 6.0
-        inc += y[:-1]
-        inc += y[1:]
-        inc *= 0.5 * h
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi, 0]
+        inc = np.empty((hi - lo,) + y.shape[1:], order="F")
+        h6, h2 = h / 6.0, 0.5 * h
+        for i in range(y.shape[1]):  # column by column: contiguous for F-ordered input, 1-D h
+            c = inc[:, i]
+            np.subtract(m[:-1, i], m[1:, i], out=c)
+            c *= h6
+            c += y[:-1, i]
+            c += y[1:, i]
+            c *= h2
         return inc
 
     def double_increments(self, v: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
@@ -165,15 +169,18 @@ class Hermite:
         exact double integral of the cubic.
         """
         hi = self.h.shape[0] if hi is None else hi
-        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
-        inc = m[:-1] / 20.0
-        inc -= m[1:] / 30.0
-        inc *= h
-        inc += 0.35 * y[:-1]
-        inc += 0.15 * y[1:]
-        inc *= h
-        inc += v
-        inc *= h
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi, 0]
+        inc = np.empty((hi - lo,) + y.shape[1:], order="F")
+        for i in range(y.shape[1]):  # column by column (see increments)
+            c = inc[:, i]
+            np.multiply(m[:-1, i], 1.0 / 20.0, out=c)
+            c -= m[1:, i] / 30.0
+            c *= h
+            c += 0.35 * y[:-1, i]
+            c += 0.15 * y[1:, i]
+            c *= h
+            c += v[:, i]
+            c *= h
         return inc
 
 
