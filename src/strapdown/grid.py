@@ -95,13 +95,15 @@ def check_steps(t: np.ndarray, source: str | None = None) -> None:
         return
     k = int(min(gaps[0] if gaps.size else t.shape[0], dups[0] if dups.size else t.shape[0]))
     step = float(t[k + 1] - t[k])
-    kind = (f"a gap of {step:.6g} s ({step / med:.3g} median steps)" if step > med
-            else f"a near-duplicate stamp {step:.3g} s after the one before ({step / med:.3g} median steps)")
+    if step > med:
+        kind = f"a gap of {step:.6g} s ({step / med:.6g} median steps)"
+        fix = "reconstruct the pieces between gaps separately (strapdown.grid.segments(trial.time) gives them)"
+    else:
+        kind = f"a near-duplicate stamp {step:.3g} s after the one before ({step / med:.3g} median steps)"
+        fix = "remove one of the two samples, or correct its time stamp"
     where = f"{source}: " if source else ""
     raise InputError(
-        f"{where}time has {kind} at sample {k + 1} (t = {float(t[k + 1]):.9g} s; median step "
-        f"{med:.6g} s); reconstruct the pieces between gaps separately "
-        f"(strapdown.grid.segments(trial.time) gives them) or remove the duplicate sample"
+        f"{where}time has {kind} at sample {k + 1} (t = {float(t[k + 1]):.9g} s; median step {med:.6g} s); {fix}"
     )
 
 

@@ -96,9 +96,16 @@ class _Pipeline:
         if not found:
             return
         step, k, detail = min(found, key=lambda p: p[1])
+        if step == 2 and self.method != "magnus4":
+            w = float(np.linalg.norm(self.omega_in[max(k - 1, 0)]))
+            h = float(self.t[min(k, self.t.shape[0] - 1)] - self.t[max(k - 1, 0)])
+            hint = (f"{self.method} grows the quaternion norm without bound at |ω| h = {w * h:.3g} rad per "
+                    "step; use method='magnus4' (norm exact) or sample faster")
+        else:
+            hint = "the values overflow float64: check the input near this sample (a spike, a wrong unit?)"
         raise InputError(
             f"{name or 'trial'}: {_STEP_NAMES[step]} is not finite (overflow) at sample {k} "
-            f"(t = {float(self.t[k]):.9g} s){detail}"
+            f"(t = {float(self.t[k]):.9g} s){detail}; {hint}"
         )
 
     def absolute(self, owner: int, lo: int, hi: int) -> np.ndarray:
