@@ -112,7 +112,7 @@ def level_orientation(
     g = np.asarray(gravity, dtype=float)
     if trial.accel_kind != "specific_force":
         raise InputError("levelling from rest needs accel_kind='specific_force'")
-    gn = np.linalg.norm(g)
+    gn = float(np.linalg.norm(g))
     if gn == 0 or np.hypot(g[0], g[1]) > 1e-9 * gn:
         raise InputError(f"levelling from rest needs gravity along the z axis, got {g.tolist()}")
     window = detect_rest(trial, gn) if window is None else window

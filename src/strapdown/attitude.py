@@ -90,6 +90,8 @@ def body_rates(
     if gyro is not None:
         alpha = angular_accel if angular_accel is not None else alpha_estimate(t, gyro)
         return BodyRates(t, np.asarray(gyro, float), np.asarray(alpha, float), False)
+    if omega0 is None:
+        raise InputError("only angular acceleration is given, so the initial body angular velocity is needed")
     alpha = np.asarray(angular_accel, float)
     return BodyRates(t, omega_from_alpha(t, alpha, omega0), alpha, True)
 

@@ -39,7 +39,7 @@ class Truth:
     --------
     >>> import strapdown as sd
     >>> tr = sd.scenarios.get("sled").truth
-    >>> tr.slice(1000).time[0] == tr.time[1000], tr.slice(1000).n == tr.n - 1000
+    >>> bool(tr.slice(1000).time[0] == tr.time[1000]), tr.slice(1000).n == tr.n - 1000
     (True, True)
     """
 

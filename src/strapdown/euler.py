@@ -84,9 +84,8 @@ def intrinsic_axes(seq: str) -> tuple[tuple[int, int, int], bool]:
     """Axis indices (x=0, y=1, z=2) of the intrinsic sequence equivalent to ``seq``, and
     whether its angles are reversed (lower-case extrinsic ``"abc"`` is intrinsic ``"CBA"``)."""
     check_sequence(seq)
-    if seq.isupper():
-        return tuple(_AX[c] for c in seq.lower()), False
-    return tuple(_AX[c] for c in seq[::-1]), True
+    letters = seq.lower() if seq.isupper() else seq[::-1]
+    return (_AX[letters[0]], _AX[letters[1]], _AX[letters[2]]), seq.islower()
 
 
 def angles(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np.ndarray:

@@ -51,7 +51,11 @@ _STEP_NAMES = {
 class _Pipeline:
     """One reconstruction's inputs, preallocated outputs (F order, (N, 3)) and span bookkeeping."""
 
-    def __init__(self, t, omega, alpha_meas, from_alpha, acc_b, accel_kind, g, method, q0, euler_seq, spans_):
+    def __init__(
+        self, t: np.ndarray, omega: np.ndarray, alpha_meas: np.ndarray | None, from_alpha: bool,
+        acc_b: np.ndarray, accel_kind: str, g: np.ndarray, method: str, q0: np.ndarray,
+        euler_seq: str | None, spans_: list[tuple[int, int]],
+    ) -> None:
         n = t.shape[0]
         self.t, self.omega_in, self.alpha_in, self.from_alpha = t, omega, alpha_meas, from_alpha
         self.acc_b, self.accel_kind, self.g, self.method, self.q0 = acc_b, accel_kind, g, method, q0
@@ -112,7 +116,7 @@ class _Pipeline:
         """Absolute q of samples [lo, hi) owned by span ``owner`` (read before phase B)."""
         q = self.quaternion[lo:hi]
         left = self.left[owner]
-        return np.array(q) if left is None else quat.multiply(left, q)
+        return np.array(q) if left is None else quat.multiply(left, q)  # None: span 0, absolute already
 
     # -- steps 1 and 2, per span ---------------------------------------------------------
     def steps_1_2(self, i: int, sp: tuple[int, int]) -> None:
@@ -141,7 +145,8 @@ class _Pipeline:
         sp = self.spans
         for i in range(1, len(sp)):
             rel = self.quaternion[sp[i][0]].copy()  # relative to span i−1's start (absolute for i = 1)
-            self.left[i] = rel if self.left[i - 1] is None else quat.multiply(self.left[i - 1], rel)
+            before = self.left[i - 1]
+            self.left[i] = rel if before is None else quat.multiply(before, rel)
         n = self.t.shape[0]
         for i in range(len(sp)):
             a, b = spans.context(sp[i], n)
@@ -159,15 +164,16 @@ class _Pipeline:
             a, b = spans.context(sp, self.t.shape[0])
             c0 = time.thread_time()
             q = self.quaternion[o : e + 1]
-            if self.left[i] is not None:
-                quat.multiply(self.left[i], q, out=q)
+            left = self.left[i]
+            if left is not None:
+                quat.multiply(left, q, out=q)
             self.flag(i, 2, q, o)
             c0 = self.tick(i, 2, c0)
             # Step 3: direction cosines (and |q|), Euler angles of the chosen sequence.
             frames.dcm_from_quaternion(q, out=self.dcm9[:, :, o : e + 1], norm_out=self.quaternion_norm[o : e + 1])
             c = np.moveaxis(self.dcm9[:, :, o : e + 1], -1, 0)
             self.flag(i, 3, self.quaternion_norm[o : e + 1], o, " (|q|² overflows)")
-            if self.euler is not None:
+            if self.euler is not None and self.euler_seq is not None:
                 euler.angles_from_dcm(c, q, self.euler_seq, out=self.euler[o : e + 1])
             c0 = self.tick(i, 3, c0)
             # Step 4: ω, α and the accelerometer in inertial axes (context samples: their own small DCMs).

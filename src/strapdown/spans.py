@@ -45,8 +45,8 @@ def plan(n: int, span_samples: int | None = None) -> list[Span]:
 
     Examples
     --------
-    >>> plan(10, span_samples=4)
-    [(0, 4), (4, 9)]
+    >>> plan(100, span_samples=40)
+    [(0, 50), (50, 99)]
     >>> plan(5)
     [(0, 4)]
     """

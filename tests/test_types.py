@@ -1,0 +1,14 @@
+"""The engine type-checks: mypy with the configuration in pyproject.toml reports no error."""
+
+from pathlib import Path
+
+import mypy.api
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_mypy_finds_no_error_in_the_configured_modules(monkeypatch):
+    monkeypatch.chdir(ROOT)  # the configured files are relative to the checkout
+    out, err, status = mypy.api.run(["--config-file", "pyproject.toml", "--cache-dir", ".mypy_cache"])
+    assert status == 0, out + err
+    assert "Success: no issues found in 17 source files" in out
