@@ -88,9 +88,13 @@ def test_magnus4_carries_the_norm_of_the_initial_quaternion():
 
 def test_becker_norm_drift_is_the_visible_diagnostic_of_its_error():
     sc, rec = run("coning", 100.0, method="becker", duration_s=10.0)
-    # |1 + ½ω h| = sqrt(1 + |ω h/2|²) per step: the norm grows monotonically.
+    # |1 + ½ω h| = sqrt(1 + |ω h/2|²) per step, and coning has constant |ω| = 2Ω sin(β/2):
+    # after k steps |q_k| = (1 + (|ω| h/2)²)^(k/2) exactly.
+    om, b, h = 2 * np.pi * 2.0, np.radians(10.0), 0.01
+    w = 2 * om * np.sin(b / 2)
+    k = np.arange(rec.n)
+    np.testing.assert_allclose(rec.quaternion_norm, (1 + (w * h / 2) ** 2) ** (k / 2), rtol=1e-13)
     assert np.all(np.diff(rec.quaternion_norm) > 0)
-    assert rec.quaternion_norm[-1] - 1 == pytest.approx(0.062, rel=0.05)
 
 
 def test_irregular_time_base_keeps_fourth_order():

@@ -78,8 +78,20 @@ def test_synth_is_deterministic(pair, tmp_path):
     assert again.read_bytes() == fresh.read_bytes()
 
 
-def test_recording_truth_matches_its_reconstruction(pair):
-    shipped, _ = pair
-    got = sd.read(shipped)
-    err = sd.quaternion.angle_between(got.derived["quaternion"], got.truth.quaternion)
-    assert float(err.max()) < 1e-3
+#: Attitude (rad) and position (m) error of each recording's reconstruction against its exact truth:
+#: the accuracy targets of tests/test_accuracy.py (measured 3.2e-14 / 2.2e-13, 8.3e-10 / 2.3e-8,
+#: 6.8e-7 / 2.7e-6).
+TRUTH_BOUNDS = {"sled.mcap": (1e-13, 1e-12), "tumble.mcap": (2e-9, 1e-7), "coning.mcap": (2e-6, 1e-5)}
+
+
+def test_recording_holds_exactly_the_engines_reconstruction_and_it_matches_truth(pair):
+    shipped, fresh = pair
+    got = sd.read(fresh)
+    r = got.meta["records"]["reconstruction"]
+    rec = sd.reconstruct(got.trial, got.initial, method=r["method"], gravity=r["gravity"])
+    for k in ("quaternion", "position", "velocity", "acceleration", "angular_velocity"):
+        assert np.array_equal(got.derived[k], getattr(rec, k)), k  # float64 stored losslessly
+    att = sd.quaternion.angle_between(got.derived["quaternion"], got.truth.quaternion).max()
+    pos = np.linalg.norm(got.derived["position"] - got.truth.position, axis=1).max()
+    att_max, pos_max = TRUTH_BOUNDS[shipped.name]
+    assert att <= att_max and pos <= pos_max, (att, pos)

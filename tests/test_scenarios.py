@@ -1,5 +1,7 @@
 """The closed-form scenarios are self-consistent: their channels are exact derivatives of each other."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -67,11 +69,22 @@ def test_tumble_passes_exactly_through_zyx_gimbal_lock_at_a_sample():
     assert sd.euler.singularity_distance(sd.euler.angles(sc.truth.quaternion, "ZYX"), "ZYX")[k] <= 1e-7
 
 
-def test_sled_ends_at_rest_after_a_25_g_pulse():
+def test_sled_pulse_peaks_at_exactly_25_g_and_the_sled_ends_at_rest():
     sc = sd.scenarios.get("sled")
-    # The sled pulse peaks at 25 g; the head, pitching forward 40° on its neck, sees 23.2 g along x.
-    assert np.abs(sc.truth.acceleration[:, 0]).max() / 9.80665 == pytest.approx(23.19, abs=0.01)
-    assert abs(sc.truth.velocity[-1, 0]) <= 1e-3  # head nearly back in place, sled stopped
+    tr, p = sc.truth, sc.params
+    # Head x acceleration = sled + neck pivot terms L (cos θ θ̈ − sin θ θ̇²), θ the pure pitch.
+    th = 2 * np.arctan2(tr.quaternion[:, 2], tr.quaternion[:, 0])
+    w, al = tr.angular_velocity_body[:, 1], tr.angular_acceleration_body[:, 1]
+    sled = tr.acceleration[:, 0] - p["neck_length_m"] * (np.cos(th) * al - np.sin(th) * w**2)
+    k = int(round(p["pulse_time_s"] * p["rate_hz"]))
+    assert int(np.argmin(sled)) == k
+    assert sled[k] == pytest.approx(-25.0 * 9.80665, rel=1e-14)
+    # The sled starts at the pulse's Δv and stops; the head is back to θ = 40° e^(−½ (0.15/0.035)²) ≈ 0.
+    v_head_x = tr.velocity[:, 0] - p["neck_length_m"] * np.cos(th) * w
+    np.testing.assert_allclose(v_head_x[-1], 0.0, atol=1e-12)
+    assert v_head_x[0] == pytest.approx(25 * 9.80665 * p["pulse_width_s"] * np.sqrt(2 * np.pi) *
+                                         (1 + math.erf(p["pulse_time_s"] / (p["pulse_width_s"] * np.sqrt(2)))) / 2,
+                                         rel=1e-14)
 
 
 def test_noise_changes_the_trial_but_not_the_truth():
@@ -80,3 +93,14 @@ def test_noise_changes_the_trial_but_not_the_truth():
     assert np.array_equal(clean.truth.quaternion, noisy.truth.quaternion)
     d = noisy.trial.gyro - clean.trial.gyro
     assert 0.009 <= d.std() <= 0.011
+
+
+def test_an_unknown_scenario_or_parameter_is_an_input_error():
+    with pytest.raises(sd.InputError, match=r"^unknown scenario 'nope'; choose one of coning, sculling, tumble, sled$"):
+        sd.scenarios.get("nope")
+    with pytest.raises(KeyError):  # still a KeyError for callers that caught that
+        sd.scenarios.get("nope")
+    with pytest.raises(sd.InputError, match=r"^scenario 'sled': sled\(\) got an unexpected keyword argument 'nope'"):
+        sd.scenarios.get("sled", nope=1)
+    with pytest.raises(sd.InputError, match=r"^scenario 'coning': inputs must be 'gyro', 'angular_accel' or 'both', got 'x'"):
+        sd.scenarios.get("coning", inputs="x")

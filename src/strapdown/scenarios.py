@@ -76,7 +76,7 @@ def _build(
     a_rel = a - g if accel_kind == "specific_force" else a
     acc_b = np.einsum("nji,nj->ni", c, a_rel)  # Cᵀ (a − g)
     if inputs not in ("gyro", "angular_accel", "both"):
-        raise InputError(f"scenario {name}: inputs must be 'gyro', 'angular_accel' or 'both', got '{inputs}'")
+        raise InputError(f"scenario '{name}': inputs must be 'gyro', 'angular_accel' or 'both', got '{inputs}'")
     gyro_noise, accel_noise, seed = noise
     w_meas = w_b
     if gyro_noise or accel_noise:
@@ -373,4 +373,4 @@ def get(name: str, **params: Any) -> Scenario:
     try:
         return _FACTORIES[key](**params)
     except TypeError as exc:
-        raise InputError(f"scenario {key}: {exc}") from None
+        raise InputError(f"scenario '{key}': {exc}") from None

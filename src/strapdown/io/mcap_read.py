@@ -414,7 +414,8 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
             raise InputError(f"{where}: topic '{name}' has {d.count} messages whose stamps differ from "
                              f"'{imu.topic}' ({imu.count}); strapdown files stamp every topic alike")
         a = pick(d.get(key))
-        _check_finite(where, name, key, a)
+        if name not in ("/body/euler/rates", "/body/euler/accels"):  # NaN exactly at gimbal lock (euler.singular)
+            _check_finite(where, name, key, a)
         return a
 
     t_exact = column("/strapdown/exact/time", "data")
