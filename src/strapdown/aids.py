@@ -65,6 +65,11 @@ def _window_indices(trial: Trial, window: tuple[float, float]) -> np.ndarray:
     t0, t1 = float(window[0]), float(window[1])
     if not t1 > t0:
         raise InputError(f"rest window ({t0}, {t1}) s is empty: end must be after start")
+    first, last = float(trial.time[0]), float(trial.time[-1])
+    if t0 < first or t1 > last:
+        raise InputError(
+            f"rest window ({t0}, {t1}) s reaches outside {trial.name or 'the trial'} ({first} … {last} s)"
+        )
     idx = np.flatnonzero((trial.time >= t0) & (trial.time <= t1))
     if idx.size < 2:
         raise InputError(f"rest window ({t0}, {t1}) s holds {idx.size} samples of {trial.name or 'the trial'}")
