@@ -130,6 +130,10 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
     raise InputError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
 
 
-def integrate(q0: np.ndarray, rates: BodyRates, method: str = "magnus4") -> np.ndarray:
+def quaternions_from_rates(q0: np.ndarray, rates: BodyRates, method: str = "magnus4") -> np.ndarray:
     """Orientation history q_k (N, 4), scalar first, body → inertial, norm carried."""
     return quat.cumulative_product(q0, increments(rates, method))
+
+
+# Earlier names, kept as aliases (the X_from_Y names above are the ones to use).
+integrate = quaternions_from_rates

@@ -38,6 +38,7 @@ __all__ = [
     "SEQUENCES",
     "check_sequence",
     "intrinsic_axes",
+    "angles_from_quaternion",
     "angles",
     "rates",
     "accelerations",
@@ -45,8 +46,10 @@ __all__ = [
     "singular",
     "LOCK_TOLERANCE",
     "jacobian",
+    "quaternion_from_angles",
     "to_quaternion",
     "EulerIntegration",
+    "integrate_angles",
     "integrate",
 ]
 
@@ -88,7 +91,7 @@ def intrinsic_axes(seq: str) -> tuple[tuple[int, int, int], bool]:
     return (_AX[letters[0]], _AX[letters[1]], _AX[letters[2]]), seq.islower()
 
 
-def angles(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np.ndarray:
+def angles_from_quaternion(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | None = None) -> np.ndarray:
     """Euler angles (rad) of orientations q (N, 4) wxyz, shape (N, 3), in ``seq`` order.
 
     The quaternion method of Bernardes & Viollet (2022), the one scipy's
@@ -309,7 +312,7 @@ def singularity_distance(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
     return np.abs(np.pi / 2 - mid)
 
 
-def to_quaternion(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
+def quaternion_from_angles(theta: np.ndarray, seq: str = "ZYX") -> np.ndarray:
     """Unit quaternions (N, 4) wxyz of Euler angles (rad) in ``seq``."""
     check_sequence(seq)
     th = np.asarray(theta, dtype=float).reshape(-1, 3)
@@ -340,7 +343,7 @@ class EulerIntegration:
     threshold: float
 
 
-def integrate(
+def integrate_angles(
     time: np.ndarray,
     omega_body: np.ndarray,
     omega_mid: np.ndarray,
@@ -443,3 +446,9 @@ def integrate(
         singular=dist < threshold,
         threshold=float(threshold),
     )
+
+
+# Earlier names, kept as aliases (the X_from_Y names above are the ones to use).
+angles = angles_from_quaternion
+to_quaternion = quaternion_from_angles
+integrate = integrate_angles

@@ -15,24 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .quaternion import to_dcm
+from .quaternion import dcm_from_quaternion  # step 3, re-exported: the one DCM function
 
 __all__ = ["dcm_from_quaternion", "inertial_from_body", "inertial_acceleration"]
-
-
-def dcm_from_quaternion(q: np.ndarray, out: np.ndarray | None = None, norm_out: np.ndarray | None = None) -> np.ndarray:
-    """Step 3: direction-cosine matrices (N, 3, 3), body → inertial, of quaternions (N, 4) wxyz.
-
-    ``C = I + 2w[u]ₓ + 2[u]ₓ²`` for unit ``q = (w, u)``, computed for ``q/|q|``
-    (see :func:`strapdown.quaternion.to_dcm`, whose ``out``/``norm_out`` it takes).
-
-    Examples
-    --------
-    >>> c = dcm_from_quaternion(np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]]))
-    >>> np.round(c[0] @ [1.0, 0.0, 0.0], 12)   # 90° about z takes x to y
-    array([0., 1., 0.])
-    """
-    return to_dcm(q, out=out, norm_out=norm_out)
 
 
 def inertial_from_body(dcm: np.ndarray, v_body: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

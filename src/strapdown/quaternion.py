@@ -29,15 +29,20 @@ __all__ = [
     "norm",
     "normalize",
     "rotate",
+    "quaternion_from_rotvec",
     "exp_rotvec",
+    "rotvec_from_quaternion",
     "log_rotvec",
+    "dcm_from_quaternion",
     "to_dcm",
+    "quaternion_from_dcm",
     "from_dcm",
     "to_xyzw",
     "from_xyzw",
     "cross",
     "cumulative_product",
     "angle_between",
+    "quaternion_from_axis_angle",
     "axis_angle",
 ]
 
@@ -128,7 +133,7 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def exp_rotvec(phi: np.ndarray) -> np.ndarray:
+def quaternion_from_rotvec(phi: np.ndarray) -> np.ndarray:
     """Unit quaternion ``exp(φ/2)`` of rotation vectors ``φ`` (rad), shape (..., 3) → (..., 4).
 
     ``q = [cos(|φ|/2), sin(|φ|/2) φ/|φ|]``; the ratio ``sin(|φ|/2)/|φ|`` uses its
@@ -171,7 +176,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def log_rotvec(q: np.ndarray) -> np.ndarray:
+def rotvec_from_quaternion(q: np.ndarray) -> np.ndarray:
     """Rotation vector (rad) of quaternions, shape (..., 4) → (..., 3), angle in [0, π].
 
     Uses the shorter of ``q`` and ``−q``; non-unit ``q`` is fine (its norm cancels).
@@ -192,7 +197,7 @@ def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(s, np.abs(d[..., 0]))
 
 
-def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def quaternion_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternion of a rotation by ``angle`` (rad) about unit ``axis`` (..., 3)."""
     axis = np.asarray(axis, dtype=float)
     angle = np.asarray(angle, dtype=float)
@@ -200,7 +205,7 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.concatenate([np.cos(half)[..., None], np.sin(half)[..., None] * axis], axis=-1)
 
 
-def to_dcm(q: np.ndarray, out: np.ndarray | None = None, norm_out: np.ndarray | None = None) -> np.ndarray:
+def dcm_from_quaternion(q: np.ndarray, out: np.ndarray | None = None, norm_out: np.ndarray | None = None) -> np.ndarray:
     """Direction-cosine matrix ``C`` (body → inertial) of quaternions, (..., 4) → (..., 3, 3).
 
     ``C = R(q/|q|)``: the rotation ``v ↦ q ⊗ v ⊗ q⁻¹``, orthonormal whatever the
@@ -245,7 +250,7 @@ def to_dcm(q: np.ndarray, out: np.ndarray | None = None, norm_out: np.ndarray | 
     return np.moveaxis(out, -1, 0).reshape(lead + (3, 3)) if lead != (flat.shape[0],) else np.moveaxis(out, -1, 0)
 
 
-def from_dcm(c: np.ndarray) -> np.ndarray:
+def quaternion_from_dcm(c: np.ndarray) -> np.ndarray:
     """Unit quaternion (w ≥ 0) of rotation matrices (..., 3, 3), via scipy (Shepperd's method)."""
     from scipy.spatial.transform import Rotation
 
@@ -360,3 +365,11 @@ def cumulative_product(
     for i in range(4):
         res[:, i] = cols[i][k:]
     return res
+
+
+# Earlier names, kept as aliases (the X_from_Y names above are the ones to use).
+exp_rotvec = quaternion_from_rotvec
+log_rotvec = rotvec_from_quaternion
+axis_angle = quaternion_from_axis_angle
+to_dcm = dcm_from_quaternion
+from_dcm = quaternion_from_dcm
