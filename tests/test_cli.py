@@ -101,3 +101,13 @@ def test_bad_rest_and_gyro_bias_values_exit_2_naming_the_option(tmp_path, capsys
     assert "--rest must be 'auto' or 'T0,T1' in seconds" in capsys.readouterr().err
     assert main(["reconstruct", src, "--gyro-bias", "rest", "--rest", "0.5,5"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_start_with_a_scenario_truth_writes_the_truth_from_the_start_sample(tmp_path, capsys):
+    import strapdown as sd
+
+    out = tmp_path / "s.mcap"
+    assert main(["reconstruct", "sled", "--start", "0.1", "-o", str(out), "-q"]) == 0
+    got, sc = sd.read(out), sd.scenarios.get("sled")
+    k = int(round(0.1 * 10000))
+    assert got.trial.n == sc.trial.n - k and np.array_equal(got.truth.quaternion, sc.truth.quaternion[k:])

@@ -96,7 +96,10 @@ def run(args: argparse.Namespace) -> int:
         opts = {"euler_seq": args.euler_seq, "progress": progress_factory(rec.n, args.quiet)}
         if str(args.output).lower().endswith(".mcap"):
             keep = ("source", "scenario", "params", "description")  # provenance, not bulky extra columns
-            opts.update(initial=rec.initial, truth=loaded.truth, meta={k: loaded.meta[k] for k in keep if k in loaded.meta})
+            truth = loaded.truth
+            if truth is not None and "start_sample" in rec.settings:  # --start: the truth from there on
+                truth = truth.slice(rec.settings["start_sample"])
+            opts.update(initial=rec.initial, truth=truth, meta={k: loaded.meta[k] for k in keep if k in loaded.meta})
         out = write(args.output, rec.trial, rec, **opts)
         if not args.quiet:
             print(f"wrote      {out}")
