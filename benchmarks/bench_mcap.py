@@ -1,12 +1,12 @@
 """MCAP export/import speed and memory on a long trial (medians of several runs).
 
-    /work/venv/bin/python benchmarks/bench_mcap.py [--samples 1000000] [--repeat 3]
+    python benchmarks/bench_mcap.py [--samples 1000000] [--repeat 3]
 
 Each export and import runs in a fresh process so its peak RSS is its own.  The
 export process also holds the trial and its reconstruction (what ``strapdown
 reconstruct IN -o OUT.mcap`` holds), reported separately.  For scale, the
 generic dict-based encoder/decoder of mcap-ros2-support is timed on a sample of
-messages and extrapolated.  Targets (issue 3): export ≤ 10 s, import ≤ 5 s,
+messages and extrapolated.  Targets: export ≤ 10 s, import ≤ 5 s,
 peak memory ≤ 1.5 GB for 1,000,000 samples.
 """
 

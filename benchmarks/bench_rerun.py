@@ -10,7 +10,7 @@ Timed: from opening the file sink to the file being flushed and closed.  Not tim
 before the clock starts): the reconstruction, the Euler angles/rates/accelerations the
 engine computes on first use (printed separately as "derived"), and the Euler-angle
 integration (≈ 10 µs/sample, teaching only; ``--with-euler`` adds that body to the log).
-Targets (issue 4): median ≤ 3 s per 1,000,000 samples, peak memory ≤ 2 GB.
+Targets: median ≤ 3 s per 1,000,000 samples, peak memory ≤ 2 GB.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ Measures, in headless Chromium (Debian's, software WebGL):
 
 Run::
 
-    /work/venv/bin/python benchmarks/bench_viser.py [--samples 1000000] [--repeats 3]
+    python benchmarks/bench_viser.py [--samples 1000000] [--repeats 3]
 """
 
 from __future__ import annotations
