@@ -167,3 +167,17 @@ def test_unknown_sequence_is_an_input_error(bad):
         rec.euler(bad)
     with pytest.raises(sd.InputError, match="unknown Euler sequence"):
         sd.reconstruct(rec.trial, euler_seq=bad)
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_euler_angle_integration_agrees_with_the_quaternion_path_for_every_sequence(seq):
+    # The sled, tilted so that no sequence is near its lock: RK4 on θ̇ = J⁻¹ω is 4th order there.
+    sc = sd.scenarios.get("sled", rate_hz=2000.0)
+    q0 = Q.multiply(Q.quaternion_from_axis_angle(np.array([0.6, 0.0, 0.8]), 0.7), sc.initial.orientation)
+    q0 = Q.multiply(q0, Q.quaternion_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.5))
+    init = sc.initial.with_(orientation=q0)
+    eul = sd.integrate_euler(sc.trial, init, seq)
+    rec = sd.reconstruct(sc.trial, init)
+    assert eul.seq == seq and eul.singularity_distance.min() > 0.1 and not eul.singular.any()
+    assert Q.angle_between(eul.quaternion, rec.quaternion).max() <= 3e-10  # measured 8.7e-11 at worst
+    np.testing.assert_allclose(E.angles(eul.quaternion[:1], seq), E.angles(np.asarray(q0)[None], seq), atol=1e-15)
