@@ -352,11 +352,12 @@ def reconstruct(
     workers : int, optional
         Threads that share the spans (:mod:`strapdown.spans`); None uses every
         core this process may run on, 1 runs on the calling thread only.  The
-        result does not depend on it beyond rounding (1e-13).
+        result is the same, bit for bit, for any number of workers (the spans
+        depend only on N).
     timings : dict, optional
-        If given, filled with the seconds spent in each step (``"step1"`` …
-        ``"step5"``, summed over spans and threads) and the wall time of the
-        whole call (``"total"``), for profiling.
+        If given, filled with the CPU seconds spent in each step (``"step1"`` …
+        ``"step5"``, summed over spans and worker threads) and the wall time of
+        the whole call (``"total"``), for profiling.
 
     Returns
     -------
