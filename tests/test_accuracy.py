@@ -164,3 +164,16 @@ def test_estimated_angular_acceleration_matches_truth_to_fourth_order():
     sc, rec = run("tumble", 100.0)
     err = np.abs(rec.angular_acceleration_body - sc.truth.angular_acceleration_body)
     assert err[2:-2].max() <= 1e-5  # 5-point centred derivative, O(h⁴)
+
+
+@pytest.mark.parametrize("method", ["magnus4", "rk4", "becker"])
+def test_attitude_module_alone_gives_the_pipelines_quaternions(method):
+    from strapdown import angular, attitude
+
+    sc = sd.scenarios.get("tumble", rate_hz=100.0)
+    t, w = sc.trial.time, sc.trial.gyro
+    rates = attitude.body_rates(t, w, None, None, angular.alpha_from_omega)
+    q = attitude.quaternions_from_rates(np.asarray(sc.initial.orientation), rates, method)
+    rec = sd.reconstruct(sc.trial, sc.initial, method=method)
+    np.testing.assert_allclose(q, rec.quaternion, rtol=0, atol=1e-14)
+    assert attitude.integrate is attitude.quaternions_from_rates  # the earlier name

@@ -35,3 +35,23 @@ def test_hermite_integrals_are_exact_for_cubics_with_exact_slopes():
     t0 = t[0]
     np.testing.assert_allclose(v[:, 0], (t**4 - t0**4) / 4, atol=1e-16)
     np.testing.assert_allclose(p[:, 0], (t**5 - t0**5) / 20 - t0**4 / 4 * (t - t0), atol=1e-16)
+
+
+def test_hermite_values_and_partial_integrals_are_exact_for_cubics_with_exact_slopes():
+    t = T_IRREGULAR
+    y = np.stack([t**3 - t, 2 * t**2, 1 + 0 * t], 1)
+    dy = np.stack([3 * t**2 - 1, 4 * t, 0 * t], 1)
+    h = Hermite(t, y, dy)
+    for s in (0.0, 0.3, 0.5, 1.0):
+        x = t[:-1] + s * np.diff(t)
+        np.testing.assert_allclose(h.at(s), np.stack([x**3 - x, 2 * x**2, 1 + 0 * x], 1), rtol=0, atol=1e-15)
+        prim = lambda u: np.stack([u**4 / 4 - u**2 / 2, 2 * u**3 / 3, u], 1)  # noqa: E731
+        np.testing.assert_allclose(h.partial_integral(s), prim(x) - prim(t[:-1]), rtol=1e-13, atol=1e-17)
+    np.testing.assert_allclose(h.partial_integral(1.0), h.increments(), rtol=1e-14, atol=1e-18)
+
+
+def test_hermite_slopes_default_to_the_5_point_derivative():
+    t = T_UNIFORM
+    y = np.stack([t**4, t**2, t], 1)
+    np.testing.assert_allclose(Hermite(t, y).slope, node_derivative(t, y), rtol=0, atol=0)
+    np.testing.assert_allclose(Hermite(t, y).slope, np.stack([4 * t**3, 2 * t, 1 + 0 * t], 1), atol=1e-12)
