@@ -181,3 +181,17 @@ def test_euler_angle_integration_agrees_with_the_quaternion_path_for_every_seque
     assert eul.seq == seq and eul.singularity_distance.min() > 0.1 and not eul.singular.any()
     assert Q.angle_between(eul.quaternion, rec.quaternion).max() <= 3e-10  # measured 8.7e-11 at worst
     np.testing.assert_allclose(E.angles(eul.quaternion[:1], seq), E.angles(np.asarray(q0)[None], seq), atol=1e-15)
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_angles_at_both_locks_reproduce_the_orientation_with_the_third_angle_zero(seq):
+    # Lock of the first kind (θ₂ = 0 proper / −π/2 Tait–Bryan) and of the second (π / +π/2),
+    # each with first and third angle mixed in: only θ₁ ± θ₃ is defined, θ₃ is returned as 0.
+    proper = seq[0].lower() == seq[2].lower()
+    locks = (0.0, np.pi) if proper else (-np.pi / 2, np.pi / 2)
+    th = np.array([[0.4, m, -1.1] for m in locks] + [[-2.5, m, 0.3] for m in locks])
+    q = E.to_quaternion(th, seq)
+    ang = E.angles(q, seq)
+    assert np.all(E.singular(ang, seq))
+    assert np.all(ang[:, 2] == 0.0)  # the last angle of the sequence string, as scipy
+    assert Q.angle_between(E.to_quaternion(ang, seq), q).max() <= 1e-14

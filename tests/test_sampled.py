@@ -55,3 +55,14 @@ def test_hermite_slopes_default_to_the_5_point_derivative():
     y = np.stack([t**4, t**2, t], 1)
     np.testing.assert_allclose(Hermite(t, y).slope, node_derivative(t, y), rtol=0, atol=0)
     np.testing.assert_allclose(Hermite(t, y).slope, np.stack([4 * t**3, 2 * t, 1 + 0 * t], 1), atol=1e-12)
+
+
+def test_local_polynomial_handles_one_dimensional_samples_like_columns():
+    for t in (T_IRREGULAR, T_UNIFORM, np.arange(200) * 0.01):
+        y = t**5 - 3 * t**2 + 1
+        lp = LocalPolynomial(t)
+        for s in (0.25, 1.0):
+            np.testing.assert_array_equal(lp.at(y, s), lp.at(y[:, None], s)[:, 0])
+            np.testing.assert_allclose(lp.integral(y, s), lp.integral(y[:, None], s)[:, 0], rtol=1e-15, atol=0)
+        x = t[:-1] + 0.25 * np.diff(t)
+        np.testing.assert_allclose(lp.at(y, 0.25), x**5 - 3 * x**2 + 1, rtol=0, atol=1e-13)

@@ -237,8 +237,9 @@ class LocalPolynomial:
             w = np.einsum("p,kpj->kj", basis, self._coef_all)
             idx = self.start[:, None] + np.arange(m)[None, :]
             out = np.zeros_like(y[:n1])
+            shape = (-1,) + (1,) * (y.ndim - 1)  # weights per interval, broadcast over y's other axes
             for j in range(m):
-                out += w[:, j : j + 1] * y[idx[:, j]]
+                out += w[:, j].reshape(shape) * y[idx[:, j]]
             return out
         out = np.empty_like(y[:n1])  # keeps y's memory order (the engine uses F order)
         for sh, coef in self._coef.items():
