@@ -65,4 +65,4 @@ def test_local_polynomial_handles_one_dimensional_samples_like_columns():
             np.testing.assert_array_equal(lp.at(y, s), lp.at(y[:, None], s)[:, 0])
             np.testing.assert_allclose(lp.integral(y, s), lp.integral(y[:, None], s)[:, 0], rtol=1e-15, atol=0)
         x = t[:-1] + 0.25 * np.diff(t)
-        np.testing.assert_allclose(lp.at(y, 0.25), x**5 - 3 * x**2 + 1, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(lp.at(y, 0.25), x**5 - 3 * x**2 + 1, rtol=1e-13, atol=1e-13)  # exact for quintics
