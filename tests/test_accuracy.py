@@ -177,3 +177,27 @@ def test_attitude_module_alone_gives_the_pipelines_quaternions(method):
     rec = sd.reconstruct(sc.trial, sc.initial, method=method)
     np.testing.assert_allclose(q, rec.quaternion, rtol=0, atol=1e-14)
     assert attitude.integrate is attitude.quaternions_from_rates  # the earlier name
+
+
+def test_rk4_norm_drift_is_a_high_order_diagnostic():
+    # RK4 does not keep |q| = 1, but its drift is a local O(h⁵) error: 9.7e-9, 3.0e-10, 9.3e-12
+    # at 100, 200, 400 Hz on 4 s of coning (a wrong stage weight makes it O(h): 1.6e-2).
+    drift = [abs(run("coning", r, method="rk4", duration_s=4.0)[1].quaternion_norm[-1] - 1.0) for r in RATES]
+    assert drift[0] <= 2e-8
+    assert -np.polyfit(np.log(RATES), np.log(drift), 1)[0] >= 4.5, drift
+
+
+def test_velocity_position_defaults_cover_the_whole_trial():
+    from strapdown import translation
+
+    t = np.linspace(0.0, 2.0, 41)
+    a = np.stack([np.ones_like(t), t, 0 * t], 1)  # v = (t, t²/2, 0), p = (t²/2, t³/6, 0): exact for cubics
+    v, p = translation.velocity_position(t, a)
+    assert v.shape == p.shape == (40, 3)
+    np.testing.assert_allclose(v, np.stack([t[1:], t[1:] ** 2 / 2, 0 * t[1:]], 1), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(p, np.stack([t[1:] ** 2 / 2, t[1:] ** 3 / 6, 0 * t[1:]], 1), rtol=1e-14, atol=1e-15)
+    # From sample 10 to 30: relative to the state at t₁₀ (v[j] is sample j + 1).
+    v2, p2 = translation.velocity_position(t, a, 10, 30)
+    v10, p10 = np.array([t[10], t[10] ** 2 / 2, 0.0]), np.array([t[10] ** 2 / 2, t[10] ** 3 / 6, 0.0])
+    np.testing.assert_allclose(v2, v[10:30] - v10, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(p2, p[10:30] - p10 - v10 * (t[11:31] - t[10])[:, None], rtol=0, atol=1e-14)

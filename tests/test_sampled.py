@@ -66,3 +66,10 @@ def test_local_polynomial_handles_one_dimensional_samples_like_columns():
             np.testing.assert_allclose(lp.integral(y, s), lp.integral(y[:, None], s)[:, 0], rtol=1e-15, atol=0)
         x = t[:-1] + 0.25 * np.diff(t)
         np.testing.assert_allclose(lp.at(y, 0.25), x**5 - 3 * x**2 + 1, rtol=1e-13, atol=1e-13)  # exact for quintics
+
+
+def test_node_derivative_of_one_dimensional_samples_equals_the_column_case():
+    for t in (T_IRREGULAR, T_UNIFORM):
+        y = np.sin(7 * t)
+        np.testing.assert_array_equal(node_derivative(t, y), node_derivative(t, y[:, None])[:, 0])
+        np.testing.assert_allclose(node_derivative(t, t**4), 4 * t**3, rtol=1e-12, atol=1e-12)
