@@ -95,11 +95,18 @@ def sd_attitude(trial: sd.Trial, init: sd.InitialState, method: str = "magnus4")
     return attitude.integrate(np.asarray(init.orientation, float), rates, method)
 
 
-def timed(fn: Callable[[], Any]) -> float:
+CPU_SECONDS: dict[str, list[float]] = {}
+
+
+def timed(fn: Callable[[], Any], cpu_key: str | None = None) -> float:
+    """Wall seconds of ``fn()``; with ``cpu_key``, its process CPU seconds (all threads) go to CPU_SECONDS."""
     gc.collect()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     out = fn()
     dt = time.perf_counter() - t0
+    if cpu_key is not None:
+        CPU_SECONDS.setdefault(cpu_key, []).append(time.process_time() - c0)
     del out
     return dt
 
@@ -157,9 +164,9 @@ def bench_speed(n: int, repeats: int, n_loop: int, loop_repeats: int, avail: dic
     stages: list[dict[str, float]] = []
     for _ in range(repeats):
         stages.append({})
-        times["sd_full"].append(timed(lambda: sd_full(trial, init, g, timings=stages[-1])))
+        times["sd_full"].append(timed(lambda: sd_full(trial, init, g, timings=stages[-1]), "sd_full"))
         if "pyins" in inputs:
-            times["pyins"].append(timed(lambda: peer_mod.PEERS["pyins"].run(inputs["pyins"])))
+            times["pyins"].append(timed(lambda: peer_mod.PEERS["pyins"].run(inputs["pyins"]), "pyins"))
         times["sd_att"].append(timed(lambda: sd_attitude(trial, init)))
         if "vqf" in inputs:
             times["vqf"].append(timed(lambda: peer_mod.PEERS["vqf"].run(inputs["vqf"])))
@@ -242,6 +249,11 @@ def speed_table(sp: dict, avail: dict[str, str | None]) -> tuple[list[str], list
                           f"ratio of best times ×{min(a) / min(b):.1f})")
     if paired:
         notes.append("ratio per interleaved repeat, median: " + ", ".join(paired))
+    cpu = CPU_SECONDS
+    if cpu.get("pyins") and cpu.get("sd_full"):
+        a, b = statistics.median(cpu["pyins"]), statistics.median(cpu["sd_full"])
+        notes.append(f"CPU seconds (process time, all threads; robust when other jobs share the cores), median: "
+                     f"strapdown {b:.3f}, pyins {a:.3f}: pyins uses ×{a / b:.1f} the CPU of strapdown")
     # Targets.
     if avail["pyins"] is None and med["pyins"]:
         r = med["pyins"] / med["sd_full"]

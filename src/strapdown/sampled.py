@@ -16,6 +16,8 @@ trapezoid rule, whose O(h⁴) terms telescope, so integrated channels
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .grid import uniform_step
@@ -184,6 +186,15 @@ class Hermite:
         return inc
 
 
+@functools.lru_cache(maxsize=64)
+def _uniform_coefficients(m: int, shift: int) -> np.ndarray:
+    """V⁻¹ for nodes 0 … m−1 shifted by ``shift`` steps (read-only; the same for every span)."""
+    x = np.arange(m, dtype=float) - shift
+    c = np.linalg.inv(np.vander(x, m, increasing=True))
+    c.setflags(write=False)
+    return c
+
+
 class LocalPolynomial:
     """Per-interval degree-(m−1) Lagrange reconstruction of a sampled signal.
 
@@ -221,8 +232,7 @@ class LocalPolynomial:
             self._coef = {}
             # The interior shares one pattern; only the ends differ (np.unique over N is 20 ms at 1e6).
             for sh in np.unique(np.concatenate([self.shift[:m], self.shift[-m:]])):
-                x = np.arange(m, dtype=float) - sh
-                self._coef[int(sh)] = np.linalg.inv(np.vander(x, m, increasing=True))
+                self._coef[int(sh)] = _uniform_coefficients(m, int(sh))
         else:
             idx = self.start[:, None] + np.arange(m)[None, :]
             x = (self.t[idx] - self.t[:-1, None]) / dt[:, None]
