@@ -88,9 +88,13 @@ def test_magnus4_carries_the_norm_of_the_initial_quaternion():
 
 def test_becker_norm_drift_is_the_visible_diagnostic_of_its_error():
     sc, rec = run("coning", 100.0, method="becker", duration_s=10.0)
-    # |1 + ½ω h| = sqrt(1 + |ω h/2|²) per step: the norm grows monotonically.
+    # |1 + ½ω h| = sqrt(1 + |ω h/2|²) per step, and coning has constant |ω| = 2Ω sin(β/2):
+    # after k steps |q_k| = (1 + (|ω| h/2)²)^(k/2) exactly.
+    om, b, h = 2 * np.pi * 2.0, np.radians(10.0), 0.01
+    w = 2 * om * np.sin(b / 2)
+    k = np.arange(rec.n)
+    np.testing.assert_allclose(rec.quaternion_norm, (1 + (w * h / 2) ** 2) ** (k / 2), rtol=1e-13)
     assert np.all(np.diff(rec.quaternion_norm) > 0)
-    assert rec.quaternion_norm[-1] - 1 == pytest.approx(0.062, rel=0.05)
 
 
 def test_irregular_time_base_keeps_fourth_order():
@@ -160,3 +164,40 @@ def test_estimated_angular_acceleration_matches_truth_to_fourth_order():
     sc, rec = run("tumble", 100.0)
     err = np.abs(rec.angular_acceleration_body - sc.truth.angular_acceleration_body)
     assert err[2:-2].max() <= 1e-5  # 5-point centred derivative, O(h⁴)
+
+
+@pytest.mark.parametrize("method", ["magnus4", "rk4", "becker"])
+def test_attitude_module_alone_gives_the_pipelines_quaternions(method):
+    from strapdown import angular, attitude
+
+    sc = sd.scenarios.get("tumble", rate_hz=100.0)
+    t, w = sc.trial.time, sc.trial.gyro
+    rates = attitude.body_rates(t, w, None, None, angular.alpha_from_omega)
+    q = attitude.quaternions_from_rates(np.asarray(sc.initial.orientation), rates, method)
+    rec = sd.reconstruct(sc.trial, sc.initial, method=method)
+    np.testing.assert_allclose(q, rec.quaternion, rtol=0, atol=1e-14)
+    assert attitude.integrate is attitude.quaternions_from_rates  # the earlier name
+
+
+def test_rk4_norm_drift_is_a_high_order_diagnostic():
+    # RK4 does not keep |q| = 1, but its drift is a local O(h⁵) error: 9.7e-9, 3.0e-10, 9.3e-12
+    # at 100, 200, 400 Hz on 4 s of coning (a wrong stage weight makes it O(h): 1.6e-2).
+    drift = [abs(run("coning", r, method="rk4", duration_s=4.0)[1].quaternion_norm[-1] - 1.0) for r in RATES]
+    assert drift[0] <= 2e-8
+    assert -np.polyfit(np.log(RATES), np.log(drift), 1)[0] >= 4.5, drift
+
+
+def test_velocity_position_defaults_cover_the_whole_trial():
+    from strapdown import translation
+
+    t = np.linspace(0.0, 2.0, 41)
+    a = np.stack([np.ones_like(t), t, 0 * t], 1)  # v = (t, t²/2, 0), p = (t²/2, t³/6, 0): exact for cubics
+    v, p = translation.velocity_position(t, a)
+    assert v.shape == p.shape == (40, 3)
+    np.testing.assert_allclose(v, np.stack([t[1:], t[1:] ** 2 / 2, 0 * t[1:]], 1), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(p, np.stack([t[1:] ** 2 / 2, t[1:] ** 3 / 6, 0 * t[1:]], 1), rtol=1e-14, atol=1e-15)
+    # From sample 10 to 30: relative to the state at t₁₀ (v[j] is sample j + 1).
+    v2, p2 = translation.velocity_position(t, a, 10, 30)
+    v10, p10 = np.array([t[10], t[10] ** 2 / 2, 0.0]), np.array([t[10] ** 2 / 2, t[10] ** 3 / 6, 0.0])
+    np.testing.assert_allclose(v2, v[10:30] - v10, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(p2, p[10:30] - p10 - v10 * (t[11:31] - t[10])[:, None], rtol=0, atol=1e-14)

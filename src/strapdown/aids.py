@@ -65,6 +65,11 @@ def _window_indices(trial: Trial, window: tuple[float, float]) -> np.ndarray:
     t0, t1 = float(window[0]), float(window[1])
     if not t1 > t0:
         raise InputError(f"rest window ({t0}, {t1}) s is empty: end must be after start")
+    first, last = float(trial.time[0]), float(trial.time[-1])
+    if t0 < first or t1 > last:
+        raise InputError(
+            f"rest window ({t0}, {t1}) s reaches outside {trial.name or 'the trial'} ({first} … {last} s)"
+        )
     idx = np.flatnonzero((trial.time >= t0) & (trial.time <= t1))
     if idx.size < 2:
         raise InputError(f"rest window ({t0}, {t1}) s holds {idx.size} samples of {trial.name or 'the trial'}")
@@ -112,7 +117,7 @@ def level_orientation(
     g = np.asarray(gravity, dtype=float)
     if trial.accel_kind != "specific_force":
         raise InputError("levelling from rest needs accel_kind='specific_force'")
-    gn = np.linalg.norm(g)
+    gn = float(np.linalg.norm(g))
     if gn == 0 or np.hypot(g[0], g[1]) > 1e-9 * gn:
         raise InputError(f"levelling from rest needs gravity along the z axis, got {g.tolist()}")
     window = detect_rest(trial, gn) if window is None else window

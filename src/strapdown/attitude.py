@@ -33,11 +33,13 @@ from __future__ import annotations
 import numpy as np
 
 from . import quaternion as quat
+from .angular import omega_from_alpha
+from .constants import METHODS
 from .sampled import LocalPolynomial
+from .trial import InputError
 
 __all__ = ["METHODS", "BodyRates", "body_rates", "omega_from_alpha", "increments", "integrate"]
 
-METHODS = ("becker", "rk4", "magnus4")
 
 _G1 = 0.5 - np.sqrt(3.0) / 6.0
 _G2 = 0.5 + np.sqrt(3.0) / 6.0
@@ -88,20 +90,10 @@ def body_rates(
     if gyro is not None:
         alpha = angular_accel if angular_accel is not None else alpha_estimate(t, gyro)
         return BodyRates(t, np.asarray(gyro, float), np.asarray(alpha, float), False)
+    if omega0 is None:
+        raise InputError("only angular acceleration is given, so the initial body angular velocity is needed")
     alpha = np.asarray(angular_accel, float)
     return BodyRates(t, omega_from_alpha(t, alpha, omega0), alpha, True)
-
-
-def omega_from_alpha(t: np.ndarray, alpha: np.ndarray, omega0: np.ndarray) -> np.ndarray:
-    """Step 1 (Becker): ω_b = ω_b(t₀) + ∫ α_b dt at the samples, (N, 3) rad/s.
-
-    Legal because ω̇ is the same seen from body and inertial axes.  Any error in
-    ω_k is permanent (it acts as a gyro bias from then on), so the sample values
-    use a wider, degree-7 stencil: on coning at 100 Hz the degree-5 one left
-    5.6e-8 rad/s in ω and a 2.3e-6 m/s gravity leak after 4 s, degree 7
-    3.3e-10 rad/s and 1.1e-7 m/s (the rate-input level).
-    """
-    return LocalPolynomial(t, m=8).cumulative_integral(np.asarray(alpha, float), np.asarray(omega0, float))
 
 
 def increments(rates: BodyRates, method: str) -> np.ndarray:
@@ -110,7 +102,15 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
     if method == "magnus4":
         w1 = rates.at(_G1)
         w2 = rates.at(_G2)
-        phi = 0.5 * h * (w1 + w2) + (np.sqrt(3.0) / 12.0) * h * h * quat.cross(w1, w2)
+        # φ = h/2 (ω₁ + ω₂) + (√3/12) h² (ω₁ × ω₂), column by column (F order, 1-D h: no broadcasting).
+        h1 = h[:, 0]
+        half_h = 0.5 * h1
+        c = (np.sqrt(3.0) / 12.0) * h1 * h1
+        phi = quat.cross(w1, w2)
+        for i in range(3):
+            col = phi[:, i]
+            col *= c
+            col += (w1[:, i] + w2[:, i]) * half_h
         return quat.exp_rotvec(phi)
     if method == "becker":
         w = rates.omega[:-1]
@@ -127,9 +127,13 @@ def increments(rates: BodyRates, method: str) -> np.ndarray:
         b3 = quat.multiply(one + 0.5 * h * b2, a2)
         b4 = quat.multiply(one + h * b3, a3)
         return one + (h / 6.0) * (a1 + 2.0 * b2 + 2.0 * b3 + b4)
-    raise ValueError(f"unknown method {method!r}; choose one of {METHODS}")
+    raise InputError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
 
 
-def integrate(q0: np.ndarray, rates: BodyRates, method: str = "magnus4") -> np.ndarray:
+def quaternions_from_rates(q0: np.ndarray, rates: BodyRates, method: str = "magnus4") -> np.ndarray:
     """Orientation history q_k (N, 4), scalar first, body → inertial, norm carried."""
     return quat.cumulative_product(q0, increments(rates, method))
+
+
+# Earlier names, kept as aliases (the X_from_Y names above are the ones to use).
+integrate = quaternions_from_rates

@@ -16,9 +16,16 @@ trapezoid rule, whose O(h⁴) terms telescope, so integrated channels
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-__all__ = ["node_derivative", "Hermite"]
+from .grid import uniform_step
+
+__all__ = ["node_derivative", "Hermite", "LocalPolynomial"]
+
+#: d/dt at nodes 0 and 1 of the stencil t = 0, h, …, 4h, in units of 1/h (exact for quartics).
+_END_WEIGHTS = (np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0, np.array([-3.0, -10.0, 18.0, -6.0, 1.0]) / 12.0)
 
 
 def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray:
@@ -51,9 +58,8 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
     y = np.asarray(y, dtype=float)
     n = t.shape[0]
     m = min(points, n)
-    dt = np.diff(t)
-    h = float(t[-1] - t[0]) / (n - 1)  # the mean step: equals every step on a uniform grid
-    if m == 5 and n >= 10 and np.max(np.abs(dt - h)) <= 1e-9 * h:
+    h = uniform_step(t) if (m == 5 and n >= 10) else None
+    if h is not None:
         # Uniform grid: the centred stencil on shifted slices, ~30× faster than
         # the general weights below; the ends use the general one-sided weights.
         out = np.empty_like(y)
@@ -63,8 +69,10 @@ def node_derivative(t: np.ndarray, y: np.ndarray, points: int = 5) -> np.ndarray
                 out[2:-2, c] = np.convolve(y[:, c], kern, mode="valid")
         else:
             out[2:-2] = np.convolve(y, kern, mode="valid")
-        out[:2] = node_derivative(t[:5], y[:5], 5)[:2]
-        out[-2:] = node_derivative(t[-5:], y[-5:], 5)[-2:]
+        # One-sided 5-point weights of the two end nodes (the same in units of h at both ends).
+        for r, w in enumerate(_END_WEIGHTS):
+            out[r] = np.tensordot(w, y[:5], axes=1) / h
+            out[-1 - r] = np.tensordot(-w, y[-1:-6:-1], axes=1) / h
         return out
     k = np.arange(n)
     start = np.clip(k - m // 2, 0, n - m)
@@ -144,12 +152,16 @@ class Hermite:
         The end-corrected trapezoid ``h/2 (y_k + y_{k+1}) + h²/12 (ẏ_k − ẏ_{k+1})``.
         """
         hi = self.h.shape[0] if hi is None else hi
-        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
-        inc = m[:-1] - m[1:]
-        inc *= h / 6.0
-        inc += y[:-1]
-        inc += y[1:]
-        inc *= 0.5 * h
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi, 0]
+        inc = np.empty((hi - lo,) + y.shape[1:], order="F")
+        h6, h2 = h / 6.0, 0.5 * h
+        for i in range(y.shape[1]):  # column by column: contiguous for F-ordered input, 1-D h
+            c = inc[:, i]
+            np.subtract(m[:-1, i], m[1:, i], out=c)
+            c *= h6
+            c += y[:-1, i]
+            c += y[1:, i]
+            c *= h2
         return inc
 
     def double_increments(self, v: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
@@ -159,16 +171,28 @@ class Hermite:
         exact double integral of the cubic.
         """
         hi = self.h.shape[0] if hi is None else hi
-        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi]
-        inc = m[:-1] / 20.0
-        inc -= m[1:] / 30.0
-        inc *= h
-        inc += 0.35 * y[:-1]
-        inc += 0.15 * y[1:]
-        inc *= h
-        inc += v
-        inc *= h
+        y, m, h = self.y[lo : hi + 1], self.slope[lo : hi + 1], self.h[lo:hi, 0]
+        inc = np.empty((hi - lo,) + y.shape[1:], order="F")
+        for i in range(y.shape[1]):  # column by column (see increments)
+            c = inc[:, i]
+            np.multiply(m[:-1, i], 1.0 / 20.0, out=c)
+            c -= m[1:, i] / 30.0
+            c *= h
+            c += 0.35 * y[:-1, i]
+            c += 0.15 * y[1:, i]
+            c *= h
+            c += v[:, i]
+            c *= h
         return inc
+
+
+@functools.lru_cache(maxsize=64)
+def _uniform_coefficients(m: int, shift: int) -> np.ndarray:
+    """V⁻¹ for nodes 0 … m−1 shifted by ``shift`` steps (read-only; the same for every span)."""
+    x = np.arange(m, dtype=float) - shift
+    c = np.linalg.inv(np.vander(x, m, increasing=True))
+    c.setflags(write=False)
+    return c
 
 
 class LocalPolynomial:
@@ -200,8 +224,7 @@ class LocalPolynomial:
         k = np.arange(n - 1)
         self.start = np.clip(k - (m // 2 - 1), 0, n - m)
         dt = self.h
-        hm = float(self.t[-1] - self.t[0]) / (n - 1)  # mean step (a median would cost a sort)
-        self.uniform = bool(np.max(np.abs(dt - hm)) <= 1e-9 * hm)
+        self.uniform = uniform_step(self.t) is not None
         if self.uniform:
             # Node positions in units of h depend only on where the stencil starts
             # relative to the interval: at most m distinct patterns.
@@ -209,8 +232,7 @@ class LocalPolynomial:
             self._coef = {}
             # The interior shares one pattern; only the ends differ (np.unique over N is 20 ms at 1e6).
             for sh in np.unique(np.concatenate([self.shift[:m], self.shift[-m:]])):
-                x = np.arange(m, dtype=float) - sh
-                self._coef[int(sh)] = np.linalg.inv(np.vander(x, m, increasing=True))
+                self._coef[int(sh)] = _uniform_coefficients(m, int(sh))
         else:
             idx = self.start[:, None] + np.arange(m)[None, :]
             x = (self.t[idx] - self.t[:-1, None]) / dt[:, None]
@@ -225,8 +247,9 @@ class LocalPolynomial:
             w = np.einsum("p,kpj->kj", basis, self._coef_all)
             idx = self.start[:, None] + np.arange(m)[None, :]
             out = np.zeros_like(y[:n1])
+            shape = (-1,) + (1,) * (y.ndim - 1)  # weights per interval, broadcast over y's other axes
             for j in range(m):
-                out += w[:, j : j + 1] * y[idx[:, j]]
+                out += w[:, j].reshape(shape) * y[idx[:, j]]
             return out
         out = np.empty_like(y[:n1])  # keeps y's memory order (the engine uses F order)
         for sh, coef in self._coef.items():

@@ -6,50 +6,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..trial import InitialState, InputError, Trial
+from ..datatypes import Loaded
+from ..trial import InputError, Trial
 
 __all__ = ["Loaded", "read", "write"]
-
-
-@dataclass
-class Loaded:
-    """What a file holds.
-
-    Attributes
-    ----------
-    trial : Trial
-        Raw body-axis channels.
-    initial : InitialState
-        Initial state stored with the file (identity/zeros when the file has none).
-    derived : dict[str, ndarray] or None
-        Derived channels stored in the file (same names as :class:`Reconstruction`
-        attributes: ``position``, ``velocity``, ``quaternion``, …), or None.
-    truth : Truth or None
-        Exact truth, for files made from a scenario (``strapdown synth``).
-    meta : dict
-        Settings needed to reproduce the reconstruction (method, gravity,
-        euler sequence, accel kind, units, source, tool version, …).  Text and
-        vendor readers add ``format``, ``sensor``/``sensors``, ``units`` (as read,
-        per channel), ``extra_columns`` (non-channel numeric columns, unconverted),
-        ``report`` (one line per thing the reader did: encoding, dropped rows,
-        repairs, ignored columns), ``file`` (timing, repairs, ``time_origin_ns``),
-        ``reference`` (a :class:`strapdown.io.reference.Reference` — reference
-        orientation/position on the trial's clock — or None) and, for CSVs written
-        by strapdown, ``reconstruct_kwargs`` (``sd.reconstruct(lo.trial,
-        lo.initial, **lo.meta["reconstruct_kwargs"])`` reproduces the file).
-    """
-
-    trial: Trial
-    initial: InitialState = field(default_factory=InitialState)
-    derived: dict[str, np.ndarray] | None = None
-    truth: Any = None
-    meta: dict[str, Any] = field(default_factory=dict)
 
 
 def read(path: str | Path, **options: Any) -> Loaded:
