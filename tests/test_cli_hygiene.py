@@ -137,8 +137,10 @@ def test_euler_rates_at_gimbal_lock_are_stored_as_computed_and_flagged(tmp_path)
     assert back.meta["file"]["topics"]["/body/euler/undefined"]["count"] == sc.trial.n
     flag = back.meta["file"]["topics"]["/body/euler/undefined"]
     assert "1 at those samples" in flag["metadata"]["description"]
-    # A ZYX file of the same trial has no such samples and no flag topic.
-    assert "/body/euler/undefined" not in read_mcap(write_mcap(tmp_path / "y.mcap", sc.trial, rec)).meta["file"]["topics"]
+    # A file whose Euler angles never meet a lock (coning, β = 10°, ZYX) has no flag topic.
+    co = sd.scenarios.get("coning")
+    co_rec = sd.reconstruct(co.trial, co.initial)
+    assert "/body/euler/undefined" not in read_mcap(write_mcap(tmp_path / "y.mcap", co.trial, co_rec)).meta["file"]["topics"]
 
 
 def test_non_finite_outside_the_euler_rates_is_refused_at_write(tmp_path):

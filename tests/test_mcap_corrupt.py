@@ -37,7 +37,9 @@ def _same(a, b) -> bool:
         return False
     if set(a.derived or {}) != set(b.derived or {}):
         return False
-    return all(np.array_equal(a.derived[k], b.derived[k]) for k in a.derived or {}) and a.meta["records"] == b.meta["records"]
+    # equal_nan: Euler rates exactly at gimbal lock are stored as NaN (flagged), and read back so.
+    return (all(np.array_equal(a.derived[k], b.derived[k], equal_nan=True) for k in a.derived or {})
+            and a.meta["records"] == b.meta["records"])
 
 
 def _one_line(exc: BaseException, name: str) -> None:

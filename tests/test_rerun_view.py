@@ -322,12 +322,15 @@ def test_euler_rates_beyond_the_clip_range_are_marked_at_the_edge(saved, tumble)
     rates = rec.euler_rate(SEQ)
     far = rec.singularity_distance(SEQ) >= rerun_plots.NEAR_LOCK_RAD
     limit = rerun_plots.CLIP_FACTOR * np.abs(rates[far]).max()
-    beyond = np.flatnonzero((np.abs(rates) > limit).any(axis=1))
-    assert beyond.size >= 1  # tumble's lock sample (10^10 rad/s) at least
+    outside = ~np.isfinite(rates) | (np.abs(rates) > limit)
+    beyond = np.flatnonzero(outside.any(axis=1))
+    assert beyond.size >= 1  # tumble's lock sample (undefined rate: NaN) at least
     m = saved[1][_e(rv.series_table(SEQ)["euler_rate"].path) + rerun_log.BEYOND]
     np.testing.assert_array_equal(m["sample"], beyond)
-    worst = rates[beyond, np.argmax(np.abs(rates[beyond]), axis=1)]
-    np.testing.assert_allclose(m["Scalars:scalars"][:, 0], np.sign(worst) * limit, rtol=1e-15)
+    # The marker sits at the edge the largest finite outlier leaves by; an undefined (NaN) rate at +limit.
+    w = np.where(outside[beyond], np.nan_to_num(rates[beyond], nan=0.0), 0.0)
+    worst = w[np.arange(beyond.size), np.argmax(np.abs(w), axis=1)]
+    np.testing.assert_allclose(m["Scalars:scalars"][:, 0], np.where(worst < 0, -limit, limit), rtol=1e-15)
     # ... while the series itself keeps every value as computed (nothing is altered).
     np.testing.assert_array_equal(saved[1][_e(rv.series_table(SEQ)["euler_rate"].path)]["Scalars:scalars"], rates)
 

@@ -96,7 +96,9 @@ def test_noise_changes_the_trial_but_not_the_truth():
 
 
 def test_an_unknown_scenario_or_parameter_is_an_input_error():
-    with pytest.raises(sd.InputError, match=r"^unknown scenario 'nope'; choose one of coning, sculling, tumble, sled$"):
+    names = ", ".join(sd.scenarios.NAMES)
+    assert names.startswith("coning, sculling, tumble, sled")
+    with pytest.raises(sd.InputError, match=rf"^unknown scenario 'nope'; choose one of {names}$"):
         sd.scenarios.get("nope")
     with pytest.raises(KeyError):  # still a KeyError for callers that caught that
         sd.scenarios.get("nope")
