@@ -19,6 +19,7 @@ Quick start::
 """
 
 from . import quaternion, scenarios
+from . import gait, noise, zupt  # ZUPT aid, strides, sensor noise
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct

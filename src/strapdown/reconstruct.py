@@ -405,6 +405,9 @@ def reconstruct(
     level_from_rest: bool = False,
     start: float | None = None,
     euler_seq: str | None = "ZYX",
+    aid: str | None = None,
+    noise: dict | None = None,
+    **aid_options: Any,
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -445,6 +448,10 @@ def reconstruct(
         Euler sequence whose angles are computed with the reconstruction
         (Becker's step 3); any other sequence is computed on first request by
         :meth:`Reconstruction.euler`.  None skips it.
+    aid : {None, "zupt"}, noise : dict, optional, **aid_options
+        Zero-velocity-update aiding for a foot-mounted IMU, and sensor noise for
+        1-σ envelopes (``rec.stance``, ``rec.sigma_position``, …): see
+        :func:`strapdown.zupt.reconstruct_zupt` and :mod:`strapdown.noise`.
 
     Returns
     -------
@@ -458,6 +465,12 @@ def reconstruct(
     >>> float(sd.quaternion.angle_between(rec.quaternion, sc.truth.quaternion).max()) < 1e-7
     True
     """
+    if aid is not None or noise is not None or aid_options:  # ZUPT aid, noise envelopes: strapdown.zupt
+        from .zupt import reconstruct_aided
+
+        return reconstruct_aided(trial, initial, method, gravity, aid=aid, noise=noise, alpha_window=alpha_window,
+                                 gyro_bias=gyro_bias, rest=rest, level_from_rest=level_from_rest, start=start,
+                                 euler_seq=euler_seq, **aid_options)
     if method not in attitude.METHODS:
         raise InputError(f"unknown method {method!r}; choose one of {attitude.METHODS}")
     if euler_seq is not None:

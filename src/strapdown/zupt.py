@@ -1,0 +1,693 @@
+"""Zero-velocity-update (ZUPT) aided reconstruction for a foot-mounted IMU.
+
+A foot is still for a moment in every step.  Detecting those *stance* samples
+and telling a Kalman filter "the velocity is zero here" bounds the velocity
+error, makes tilt and gyro bias observable, and — with a Rauch–Tung–Striebel
+smoother — pulls every swing onto the two still feet around it.
+
+Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
+------------------------------------------------------
+1. Stance detector (:func:`detect_stance`) on the raw gyro and accelerometer.
+2. Nominal trajectory: the engine's 4th-order reconstruction
+   (:func:`strapdown.reconstruct`), with the gyro bias of the initial rest removed
+   and roll/pitch levelled from it when the trial starts at rest.
+3. Error-state Kalman filter along the nominal, with the pseudo-measurement
+   ``0 − v_nom = δv + ν`` (σ = ``zupt_sigma``) at every stance sample, then the RTS
+   smoother.  The error state is ``x = (φ, δv, δp, δb_g, δb_a)``::
+
+       φ̇  = −C (δb_g + n_g)                       φ: inertial attitude error, C_true = (I + [φ]×) C
+       δv̇ = −[C f]× φ − C (δb_a + n_a)            δv, δp: velocity, position error
+       δṗ = δv,   δḃ_g = w_g,   δḃ_a = w_a         biases: random walks
+
+   ``Φ_k = I + A h + A²h²/2 + A³h³/6`` (exact here: A is nilpotent up to that
+   order except for the bias coupling), ``Q_k = ½(Φ Q Φᵀ + Q) h``.
+4. The smoothed error is added to the nominal (``q = exp(φ) ⊗ q_nom``); with
+   ``iterations=2`` the constant parts (initial attitude, biases) are fed back into
+   a second nominal and the filter runs again (a Gauss–Newton step), so the
+   linearisation is about the corrected trajectory.
+
+The recursion is sequential; it runs compiled with numba when available
+(``benchmarks/bench_gait.py`` measures the gain) and in Python otherwise.  Memory
+stays O(N): the forward pass keeps (x, P) every 512 samples and the backward pass
+recomputes each block of filtered covariances from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import quaternion as quat
+from .noise import CONSUMER, Envelope, NoiseModel, from_rest, parse_noise
+from .trial import InitialState, InputError, Trial
+
+__all__ = [
+    "detect_stance",
+    "stance_statistic",
+    "reconstruct_zupt",
+    "reconstruct_aided",
+    "run_filter",
+    "FilterResult",
+    "warnings_for",
+    "ellipsoid_axes",
+    "stance_intervals",
+    "STANCE_WINDOW_S",
+    "STANCE_GYRO_RAD_S",
+    "STANCE_ACCEL_M_S2",
+]
+
+#: Stance detector defaults: centred window (s) …
+STANCE_WINDOW_S = 0.05
+#: … RMS angular rate (rad/s) that alone reaches the threshold (≈ 34 °/s, gaitmap's gyro threshold) …
+STANCE_GYRO_RAD_S = 0.6
+#: … and RMS deviation of the specific force from gravity along its mean direction (m/s²).
+STANCE_ACCEL_M_S2 = 1.0
+
+_BLOCK = 512
+
+
+# --- stance detection --------------------------------------------------------------------------
+
+
+def _moving_mean(x: np.ndarray, w: int) -> np.ndarray:
+    """Centred moving mean over ``w`` samples along axis 0 (shrinking windows at the ends)."""
+    n = x.shape[0]
+    c = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
+    lo = np.clip(np.arange(n) - w // 2, 0, n)
+    hi = np.clip(np.arange(n) + (w - w // 2), 0, n)
+    cnt = (hi - lo).reshape((n,) + (1,) * (x.ndim - 1))
+    return (c[hi] - c[lo]) / cnt
+
+
+def stance_statistic(
+    trial: Trial,
+    gravity_m_s2: float = 9.80665,
+    window_s: float = STANCE_WINDOW_S,
+    gyro_threshold_rad_s: float = STANCE_GYRO_RAD_S,
+    accel_threshold_m_s2: float = STANCE_ACCEL_M_S2,
+) -> np.ndarray:
+    """The stance statistic T (dimensionless, (N,)): stance where ``T ≤ 1``.
+
+    A SHOE-type detector (Skog et al., "Zero-velocity detection — an algorithm
+    evaluation", IEEE TBME 2010) normalised by thresholds instead of noise
+    variances, over a centred window W of ``window_s``::
+
+        T_k = mean_W |ω|² / ω_th²  +  mean_W |f − g û|² / f_th²,   û = mean_W f / |mean_W f|
+
+    ``mean_W |f − g û|² = mean_W |f|² − 2 g |mean_W f| + g²``.  A foot at rest gives
+    T ≈ 3σ_ω²/ω_th² + 3σ_f²/f_th² (noise only), a swinging foot T ≫ 1.
+
+    Examples
+    --------
+    >>> import strapdown as sd
+    >>> sc = sd.scenarios.get("walk", strides=1)
+    >>> float(stance_statistic(sc.trial)[:100].max())   # still: exactly 0
+    0.0
+    """
+    if trial.accel_kind != "specific_force":
+        raise InputError(f"{trial.name or 'trial'}: the stance detector needs accel_kind='specific_force'")
+    if trial.gyro is None:
+        raise InputError(f"{trial.name or 'trial'}: the stance detector needs a 'gyro' channel")
+    w = max(1, int(round(window_s * trial.rate_hz)))
+    f = trial.accel
+    mw = _moving_mean(np.einsum("ij,ij->i", trial.gyro, trial.gyro), w)
+    mf2 = _moving_mean(np.einsum("ij,ij->i", f, f), w)
+    mf = np.linalg.norm(_moving_mean(f, w), axis=1)
+    dev = np.maximum(mf2 - 2.0 * gravity_m_s2 * mf + gravity_m_s2**2, 0.0)
+    return mw / gyro_threshold_rad_s**2 + dev / accel_threshold_m_s2**2
+
+
+def detect_stance(trial: Trial, gravity_m_s2: float = 9.80665, **options: float) -> np.ndarray:
+    """Stance samples, (N,) bool: ``stance_statistic(trial, ...) ≤ 1``.
+
+    Options: ``window_s`` (default 0.05 s), ``gyro_threshold_rad_s`` (0.6 rad/s),
+    ``accel_threshold_m_s2`` (1.0 m/s²); see :func:`stance_statistic`.
+
+    Raises :class:`InputError` when no sample is in stance, with the range of T.
+    """
+    t = stance_statistic(trial, gravity_m_s2, **options)
+    stance = t <= 1.0
+    if not stance.any():
+        raise InputError(
+            f"{trial.name or 'trial'}: no stance phase found: stance statistic ranges "
+            f"{t.min():.3g} … {t.max():.3g}, stance needs ≤ 1 (raise gyro_threshold_rad_s / accel_threshold_m_s2)"
+        )
+    return stance
+
+
+def stance_intervals(stance: np.ndarray) -> np.ndarray:
+    """Runs of True in a (N,) bool mask as an (M, 2) int array of [first, last] sample indices.
+
+    Examples
+    --------
+    >>> stance_intervals(np.array([1, 1, 0, 0, 1, 0, 1, 1], bool)).tolist()
+    [[0, 1], [4, 4], [6, 7]]
+    """
+    s = np.asarray(stance, dtype=bool)
+    d = np.diff(np.concatenate([[0], s.view(np.int8), [0]]))
+    return np.stack([np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1], 1)
+
+
+# --- the Kalman recursion (sequential; numba when available) ------------------------------------
+
+
+def _phi_q(h, c, f, qg, qa, qbg, qba, phi, q):
+    """Transition Φ (15×15) and discrete noise Q_d over one step, written into ``phi`` and ``q``."""
+    for i in range(15):
+        for j in range(15):
+            phi[i, j] = 0.0
+            q[i, j] = 0.0
+        phi[i, i] = 1.0
+    # [f]× (skew of the inertial specific force)
+    fx = np.zeros((3, 3))
+    fx[0, 1] = -f[2]
+    fx[0, 2] = f[1]
+    fx[1, 0] = f[2]
+    fx[1, 2] = -f[0]
+    fx[2, 0] = -f[1]
+    fx[2, 1] = f[0]
+    fxc = fx @ c
+    h2, h3 = 0.5 * h * h, h * h * h / 6.0
+    for i in range(3):
+        for j in range(3):
+            phi[i, 9 + j] = -c[i, j] * h  # φ ← −C δb_g h
+            phi[3 + i, j] = -fx[i, j] * h  # δv ← −[f]× φ h
+            phi[3 + i, 12 + j] = -c[i, j] * h  # δv ← −C δb_a h
+            phi[3 + i, 9 + j] = fxc[i, j] * h2  # δv ← [f]× C δb_g h²/2
+            phi[6 + i, j] = -fx[i, j] * h2  # δp ← −[f]× φ h²/2
+            phi[6 + i, 12 + j] = -c[i, j] * h2
+            phi[6 + i, 9 + j] = fxc[i, j] * h3
+        phi[6 + i, 3 + i] = h
+    qc = np.zeros(15)
+    for i in range(3):
+        qc[i], qc[3 + i], qc[9 + i], qc[12 + i] = qg, qa, qbg, qba
+    # Q_d = ½ (Φ Q Φᵀ + Q) h
+    for i in range(15):
+        for j in range(15):
+            s = 0.0
+            for m in range(15):
+                s += phi[i, m] * qc[m] * phi[j, m]
+            q[i, j] = 0.5 * h * s
+        q[i, i] += 0.5 * h * qc[i]
+
+
+def _update(x, p, vnom, r):
+    """ZUPT measurement update in place: z = −v_nom, H = [0 I 0 0 0] (Joseph form)."""
+    s = p[3:6, 3:6].copy()
+    for i in range(3):
+        s[i, i] += r
+    si = np.linalg.inv(s)
+    k = np.ascontiguousarray(p[:, 3:6]) @ si  # (15, 3)
+    y = -vnom - x[3:6]
+    x += k @ y
+    ikh = np.eye(15)
+    ikh[:, 3:6] -= k
+    pn = ikh @ p @ ikh.T + r * (k @ k.T)
+    p[:, :] = 0.5 * (pn + pn.T)
+
+
+def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, xs, ps, store):
+    """Filter samples k0 … k1−1 from the prior (x, p) at k0; returns nothing, x, p become the prior at k1.
+
+    With ``store``, x_{k|k}, P_{k|k} go to xs[k − k0], ps[k − k0].
+    """
+    n = t.shape[0]
+    phi = np.empty((15, 15))
+    q = np.empty((15, 15))
+    for k in range(k0, k1):
+        if stance[k]:
+            _update(x, p, vnom[k], prm[4])
+        if store:
+            xs[k - k0] = x
+            ps[k - k0] = p
+        if k + 1 < n:
+            cm = 0.5 * (c[k] + c[k + 1])
+            fm = 0.5 * (fi[k] + fi[k + 1])
+            _phi_q(t[k + 1] - t[k], cm, fm, prm[0], prm[1], prm[2], prm[3], phi, q)
+            x[:] = phi @ x
+            pn = phi @ p @ phi.T + q
+            p[:, :] = 0.5 * (pn + pn.T)
+
+
+def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, out_x, out_pth, out_pv, out_pp):
+    """Forward filter with checkpoints, then (``smooth``) the RTS pass block by block, last block first.
+
+    Writes the smoothed (or filtered) error state (N, 15), attitude and position
+    covariances (N, 3, 3) and the velocity variances (N, 3).
+    """
+    n = t.shape[0]
+    nb = (n + _BLOCK - 1) // _BLOCK
+    cx = np.empty((nb, 15))
+    cp = np.empty((nb, 15, 15))
+    x = x0.copy()
+    p = p0.copy()
+    xs = np.empty((_BLOCK, 15))
+    ps = np.empty((_BLOCK, 15, 15))
+    for b in range(nb):
+        cx[b] = x
+        cp[b] = p
+        _forward(t, c, fi, vnom, stance, b * _BLOCK, min((b + 1) * _BLOCK, n), x, p, prm, xs, ps, False)
+    phi = np.empty((15, 15))
+    q = np.empty((15, 15))
+    xn = np.zeros(15)  # smoothed state at k + 1
+    pn = np.zeros((15, 15))
+    for b in range(nb - 1, -1, -1):
+        k0, k1 = b * _BLOCK, min((b + 1) * _BLOCK, n)
+        x = cx[b].copy()
+        p = cp[b].copy()
+        _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, xs, ps, True)
+        for k in range(k1 - 1, k0 - 1, -1):
+            xf = xs[k - k0]
+            pf = ps[k - k0]
+            if k == n - 1 or not smooth:
+                xk = xf.copy()
+                pk = pf.copy()
+            else:
+                cm = 0.5 * (c[k] + c[k + 1])
+                fm = 0.5 * (fi[k] + fi[k + 1])
+                _phi_q(t[k + 1] - t[k], cm, fm, prm[0], prm[1], prm[2], prm[3], phi, q)
+                pp = phi @ pf @ phi.T + q
+                pp = 0.5 * (pp + pp.T)
+                xp = phi @ xf
+                g = np.linalg.solve(pp, phi @ pf).T  # G = P_f Φᵀ P_p⁻¹
+                xk = xf + g @ (xn - xp)
+                pk = pf + g @ (pn - pp) @ g.T
+                pk = 0.5 * (pk + pk.T)
+            out_x[k] = xk
+            out_pth[k] = pk[0:3, 0:3]
+            out_pp[k] = pk[6:9, 6:9]
+            for i in range(3):
+                out_pv[k, i] = pk[3 + i, 3 + i]
+            xn = xk
+            pn = pk
+
+
+try:  # numba: the recursion above compiled (measured ≈ ×100 on 10⁵ samples, bench_gait.py)
+    import numba
+
+    _jit = numba.njit(cache=True, nogil=True)
+    _phi_q_c = _jit(_phi_q)
+    _update_c = _jit(_update)
+    _g = dict(_phi_q=_phi_q_c, _update=_update_c)
+    # The compiled functions call each other: rebuild them with compiled globals.
+    import types
+
+    def _rebind(fn, glb):
+        return types.FunctionType(fn.__code__, {**fn.__globals__, **glb}, fn.__name__, fn.__defaults__)
+
+    _forward_c = _jit(_rebind(_forward, _g))
+    _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is a declared dependency
+    _smooth_c = _smooth
+    HAVE_NUMBA = False
+
+
+@dataclass(frozen=True, eq=False)
+class FilterResult:
+    """Output of :func:`run_filter`: error states and covariances per sample."""
+
+    x: np.ndarray  # (N, 15): φ (rad), δv (m/s), δp (m), δb_g (rad/s), δb_a (m/s²)
+    cov_attitude: np.ndarray  # (N, 3, 3) rad²
+    var_velocity: np.ndarray  # (N, 3) (m/s)²
+    cov_position: np.ndarray  # (N, 3, 3) m²
+
+    def envelope(self) -> Envelope:
+        """The 1-σ envelopes (:class:`strapdown.noise.Envelope`)."""
+        d = np.sqrt(np.maximum(np.einsum("nii->ni", self.cov_attitude), 0.0))
+        return Envelope(
+            sigma_attitude=np.sqrt(np.maximum(np.einsum("nii->n", self.cov_attitude), 0.0)),
+            sigma_attitude_axes=d,
+            sigma_velocity=np.sqrt(np.maximum(self.var_velocity, 0.0)),
+            sigma_position=np.sqrt(np.maximum(np.einsum("nii->ni", self.cov_position), 0.0)),
+            covariance_position=self.cov_position,
+            covariance_attitude=self.cov_attitude,
+        )
+
+
+def run_filter(
+    time: np.ndarray,
+    dcm: np.ndarray,
+    specific_force_inertial: np.ndarray,
+    velocity_nominal: np.ndarray,
+    stance: np.ndarray,
+    p0: np.ndarray,
+    x0: np.ndarray,
+    noise: NoiseModel,
+    zupt_sigma: float,
+    smooth: bool = True,
+    compiled: bool = True,
+) -> FilterResult:
+    """Error-state Kalman filter with ZUPTs at ``stance`` samples, and its RTS smoother.
+
+    Parameters
+    ----------
+    time : (N,) s
+    dcm : (N, 3, 3) nominal body → inertial DCM
+    specific_force_inertial : (N, 3) m/s², nominal ``C f`` (gravity not added)
+    velocity_nominal : (N, 3) m/s, nominal inertial velocity (the ZUPT residual is ``−v_nom``)
+    stance : (N,) bool
+    p0 : (15, 15) prior covariance of ``x = (φ, δv, δp, δb_g, δb_a)`` at ``time[0]``
+    x0 : (15,) prior mean (0 unless the nominal was moved away from the prior)
+    noise : NoiseModel (densities used as continuous process noise)
+    zupt_sigma : m/s, σ of the zero-velocity pseudo-measurement
+    smooth : RTS smoother (True) or the forward filter only
+    compiled : use the numba build (False: the same code in Python, for tests/benchmarks)
+
+    Returns
+    -------
+    FilterResult
+
+    Examples
+    --------
+    >>> n = 3; t = np.arange(n) * 0.01; c = np.tile(np.eye(3), (n, 1, 1))
+    >>> r = run_filter(t, c, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n, bool), np.zeros((15, 15)),
+    ...                np.zeros(15), NoiseModel(accel_noise=1.0), 0.1, smooth=False)
+    >>> float(r.var_velocity[-1, 0])      # VRW: N² t = 0.02 (m/s)²
+    0.02
+    """
+    n = time.shape[0]
+    out_x = np.empty((n, 15))
+    out_pth = np.empty((n, 3, 3))
+    out_pv = np.empty((n, 3))
+    out_pp = np.empty((n, 3, 3))
+    prm = np.array([noise.gyro_noise**2, noise.accel_noise**2, noise.gyro_bias_walk**2,
+                    noise.accel_bias_walk**2, float(zupt_sigma) ** 2])
+    fn = _smooth_c if compiled else _smooth
+    fn(np.ascontiguousarray(time, dtype=float), np.ascontiguousarray(dcm, dtype=float),
+       np.ascontiguousarray(specific_force_inertial, dtype=float), np.ascontiguousarray(velocity_nominal, dtype=float),
+       np.ascontiguousarray(stance, dtype=np.bool_), np.asarray(x0, dtype=float).copy(),
+       np.ascontiguousarray(p0, dtype=float), prm, bool(smooth), out_x, out_pth, out_pv, out_pp)
+    return FilterResult(out_x, out_pth, out_pv, out_pp)
+
+
+def _error_state_inputs(rec) -> tuple[np.ndarray, np.ndarray]:
+    """Nominal DCM (N, 3, 3) and inertial specific force ``C f`` (N, 3) of a Reconstruction."""
+    fi = rec.acceleration - (rec.gravity if rec.trial.accel_kind == "specific_force" else 0.0)
+    return np.ascontiguousarray(rec.dcm), np.ascontiguousarray(fi)
+
+
+# --- the aided reconstruction -----------------------------------------------------------------
+
+
+def _prior(noise: NoiseModel, tilt: float, heading: float) -> np.ndarray:
+    d = np.zeros(15)
+    d[0:2], d[2] = tilt**2, heading**2
+    d[3:9] = 1e-8  # given position and velocity: exact to 0.1 mm (keeps the smoother's P_pred invertible)
+    d[9:12], d[12:15] = noise.gyro_bias**2, noise.accel_bias**2
+    return np.diag(d)
+
+
+def reconstruct_zupt(
+    trial: Trial,
+    initial: InitialState | None = None,
+    method: str = "magnus4",
+    gravity=None,
+    *,
+    noise: Mapping[str, Any] | NoiseModel | None = None,
+    stance: np.ndarray | None = None,
+    stance_options: Mapping[str, float] | None = None,
+    zupt_sigma: float = 0.01,
+    smooth: bool = True,
+    iterations: int = 2,
+    tilt_sigma_rad: float | None = None,
+    heading_sigma_rad: float = 1e-4,
+    gyro_bias: Any = "auto",
+    rest: Any = "auto",
+    level_from_rest: Any = "auto",
+    compiled: bool = True,
+    **engine_options: Any,
+):
+    """ZUPT-aided reconstruction: ``sd.reconstruct(trial, init, aid="zupt", ...)``.
+
+    Parameters
+    ----------
+    trial, initial, method, gravity
+        As for :func:`strapdown.reconstruct`.  The accelerometer must give specific force.
+    noise : dict or NoiseModel, optional
+        Sensor noise (:mod:`strapdown.noise`: SI floats or unit strings).  Default:
+        Allan deviation of the initial rest when there is one, else
+        :data:`strapdown.noise.CONSUMER`; given keys override the estimate.
+    stance : (N,) bool, optional
+        Stance samples; default :func:`detect_stance` with ``stance_options``.
+    zupt_sigma : float, m/s
+        σ of the zero-velocity pseudo-measurement (how still a foot in stance is).
+    smooth : bool
+        RTS smoother (default) or the forward filter only.
+    iterations : int
+        Nominal/filter passes (≥ 1); the second re-linearises about the corrected
+        initial attitude and biases.
+    tilt_sigma_rad, heading_sigma_rad : float, rad
+        Prior σ of the initial attitude about the horizontal axes and about
+        vertical.  Tilt default: ``accel_bias / g`` when levelled from rest, else 1e-3.
+    gyro_bias, rest, level_from_rest
+        Engine aids; ``"auto"`` (default) uses the rest at the start when there is
+        one (bias from its mean gyro, roll and pitch from gravity).
+    compiled : bool
+        Use the numba build of the recursion (False: pure Python, slow).
+    **engine_options
+        Passed to :func:`strapdown.reconstruct` (``alpha_window``, ``euler_seq``).
+
+    Returns
+    -------
+    Reconstruction
+        Corrected position, velocity, attitude, rates; plus attributes ``stance``
+        (N,) bool, ``sigma_attitude`` (N,) rad (``√tr P_φφ``), ``sigma_attitude_axes``
+        (N, 3) rad, ``sigma_velocity`` (N, 3) m/s, ``sigma_position`` (N, 3) m,
+        ``covariance_position`` (N, 3, 3) m², ``gyro_bias_estimate`` (3,) rad/s,
+        ``accel_bias_estimate`` (3,) m/s², ``nominal`` (the unaided Reconstruction
+        of the first pass) and ``noise`` (the NoiseModel used).
+
+    Examples
+    --------
+    >>> import strapdown as sd
+    >>> sc = sd.scenarios.get("walk", strides=3, gyro_noise_density=5e-4, gyro_bias=(3e-3, -2e-3, 4e-3))
+    >>> rec = sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+    >>> bool(np.linalg.norm(rec.position[-1] - sc.truth.position[-1]) < 0.02)
+    True
+    """
+    from .aids import detect_rest
+    from .reconstruct import DEFAULT_GRAVITY, reconstruct
+
+    if not isinstance(trial, Trial):
+        raise InputError(f"trial must be a strapdown.Trial, got {type(trial).__name__}")
+    if "start" in engine_options and engine_options["start"] is not None:
+        raise InputError("aid='zupt' integrates the whole trial: slice it (trial.slice) instead of start=")
+    engine_options.pop("start", None)
+    if int(iterations) < 1:
+        raise InputError(f"iterations must be ≥ 1, got {iterations}")
+    if not (float(zupt_sigma) > 0.0):
+        raise InputError(f"zupt_sigma must be > 0 m/s, got {zupt_sigma}")
+    g = np.asarray(DEFAULT_GRAVITY if gravity is None else gravity, dtype=float)
+    gn = float(np.linalg.norm(g)) or 9.80665
+    initial = InitialState() if initial is None else initial
+    if stance is None:
+        stance = detect_stance(trial, gn, **dict(stance_options or {}))
+    else:
+        stance = np.asarray(stance, dtype=bool)
+        if stance.shape != (trial.n,):
+            raise InputError(f"stance must have shape ({trial.n},), got {stance.shape}")
+        if not stance.any():
+            raise InputError("stance mask has no stance sample")
+    window = None
+    if rest == "auto":
+        try:
+            window = detect_rest(trial, gn)
+        except InputError:
+            window = None  # no rest at the start: no rest aids (ZUPTs still work)
+    elif rest is not None:
+        if isinstance(rest, str):
+            raise InputError(f"rest must be (t_start, t_end) in s, 'auto' or None, got {rest!r}")
+        window = (float(rest[0]), float(rest[1]))
+    has_rest = window is not None
+    if gyro_bias == "auto":
+        gyro_bias = "rest" if has_rest else None
+    if level_from_rest == "auto":
+        level_from_rest = has_rest
+    # Noise: the rest's Allan deviation (or the consumer default), overridden by given keys.
+    base = CONSUMER
+    if has_rest and trial.gyro is not None:
+        base = from_rest(trial, window, gn, CONSUMER)
+    model = parse_noise(noise, base)
+    if tilt_sigma_rad is None:
+        tilt_sigma_rad = max(model.accel_bias / gn, 1e-4) if level_from_rest else 1e-3
+    p0 = _prior(model, float(tilt_sigma_rad), float(heading_sigma_rad))
+
+    rec0 = reconstruct(trial, initial, method, g, gyro_bias=gyro_bias, rest=window, level_from_rest=bool(level_from_rest),
+                       **engine_options)
+    base_trial, base_init = rec0.trial, rec0.initial  # bias-corrected, levelled
+    nominal = rec0
+    shift = np.zeros(15)  # how far the nominal's constants were moved from the prior mean
+    for it in range(int(iterations)):
+        c, fi = _error_state_inputs(nominal)
+        res = run_filter(nominal.time, c, fi, nominal.velocity, stance, p0, -shift, model, zupt_sigma,
+                         smooth=smooth, compiled=compiled)
+        if it + 1 == int(iterations):
+            break
+        # Feed the constant parts back: initial attitude, mean gyro and accelerometer bias.
+        dphi0 = res.x[0, 0:3]
+        dbg = res.x[:, 9:12].mean(axis=0)
+        dba = res.x[:, 12:15].mean(axis=0)
+        shift = shift + np.concatenate([dphi0, np.zeros(6), dbg, dba])
+        q0 = quat.multiply(quat.exp_rotvec(dphi0), np.asarray(nominal.initial.orientation, float))
+        tr = nominal.trial.with_(gyro=nominal.trial.gyro - dbg, accel=nominal.trial.accel - dba)
+        nominal = reconstruct(tr, nominal.initial.with_(orientation=q0), method, g, **engine_options)
+    out = _apply(nominal, res, g)
+    env = res.envelope()
+    total_bg = (np.asarray(rec0.settings.get("gyro_bias_rad_s", np.zeros(3)))
+                + shift[9:12] + res.x[:, 9:12].mean(axis=0))
+    attrs = dict(
+        stance=stance,
+        sigma_attitude=env.sigma_attitude,
+        sigma_attitude_axes=env.sigma_attitude_axes,
+        sigma_velocity=env.sigma_velocity,
+        sigma_position=env.sigma_position,
+        covariance_position=env.covariance_position,
+        covariance_attitude=env.covariance_attitude,
+        gyro_bias_estimate=total_bg,
+        accel_bias_estimate=shift[12:15] + res.x[:, 12:15].mean(axis=0),
+        nominal=rec0,
+        noise=model,
+    )
+    for k, v in attrs.items():
+        object.__setattr__(out, k, v)
+    out.settings.update(
+        aid="zupt", zupt_sigma_m_s=float(zupt_sigma), smooth=bool(smooth), iterations=int(iterations),
+        noise=model.as_dict(), stance_samples=int(stance.sum()), stance_phases=int(stance_intervals(stance).shape[0]),
+        gyro_bias=rec0.settings.get("gyro_bias"), level_from_rest=bool(level_from_rest),
+        rest_window_s=rec0.settings.get("rest_window_s"), gyro_bias_rad_s=total_bg.tolist(),
+    )
+    return out
+
+
+def _apply(nom, res: FilterResult, g: np.ndarray):
+    """The nominal corrected by the smoothed error state, as a Reconstruction of the same class."""
+    x = res.x
+    q = quat.multiply(quat.exp_rotvec(x[:, 0:3]), nom.quaternion)
+    c = quat.to_dcm(q)
+    w_b = nom.angular_velocity_body - x[:, 9:12]
+    f_b = nom.trial.accel - x[:, 12:15]
+    a = np.einsum("nij,nj->ni", c, f_b) + (g if nom.trial.accel_kind == "specific_force" else 0.0)
+    return replace(
+        nom,
+        position=nom.position + x[:, 6:9],
+        velocity=nom.velocity + x[:, 3:6],
+        acceleration=a,
+        quaternion=q,
+        quaternion_norm=quat.norm(q),
+        dcm=c,
+        angular_velocity=np.einsum("nij,nj->ni", c, w_b),
+        angular_acceleration=np.einsum("nij,nj->ni", c, nom.angular_acceleration_body),
+        angular_velocity_body=w_b,
+        settings=dict(nom.settings),
+        _cache={},
+    )
+
+
+def reconstruct_aided(trial, initial=None, method="magnus4", gravity=None, *, aid=None, noise=None,
+                      gyro_bias=None, rest=None, level_from_rest=False, **options):
+    """What ``sd.reconstruct`` calls for ``aid=`` or ``noise=`` (see :func:`reconstruct_zupt`).
+
+    ``aid="zupt"``: :func:`reconstruct_zupt`; the engine's defaults for the rest
+    aids (``gyro_bias=None, rest=None, level_from_rest=False``) mean "use the rest
+    at the start if there is one" (pass ``gyro_bias=(0, 0, 0)`` to switch it off).
+    ``aid=None`` with ``noise``: the engine's reconstruction plus the propagated
+    envelopes (:func:`strapdown.noise.propagate`) as attributes ``sigma_*``.
+    """
+    from .noise import propagate
+    from .reconstruct import DEFAULT_GRAVITY, reconstruct
+
+    gravity = DEFAULT_GRAVITY if gravity is None else gravity
+    if aid == "zupt":
+        if gyro_bias is None and rest is None and not level_from_rest:
+            gyro_bias, rest, level_from_rest = "auto", "auto", "auto"
+        return reconstruct_zupt(trial, initial, method, gravity, noise=noise, gyro_bias=gyro_bias, rest=rest,
+                                level_from_rest=level_from_rest, **options)
+    if aid is not None:
+        raise InputError(f"unknown aid {aid!r}; choose 'zupt' or None")
+    engine = {k: options.pop(k) for k in ("alpha_window", "start", "euler_seq") if k in options}
+    prop = {k: options.pop(k) for k in ("tilt_sigma_rad", "heading_sigma_rad") if k in options}
+    if options:
+        raise InputError(f"unknown option(s) {sorted(options)} without aid='zupt'")
+    rec = reconstruct(trial, initial, method, gravity, gyro_bias=gyro_bias, rest=rest,
+                      level_from_rest=level_from_rest, **engine)
+    env = propagate(rec, noise, **prop)
+    for k in ("sigma_attitude", "sigma_attitude_axes", "sigma_velocity", "sigma_position", "covariance_position",
+              "covariance_attitude"):
+        object.__setattr__(rec, k, getattr(env, k))
+    object.__setattr__(rec, "noise", parse_noise(noise))
+    rec.settings.update(noise=parse_noise(noise).as_dict())
+    return rec
+
+
+# --- honest warnings and viewer-free geometry ----------------------------------------------------
+
+
+def warnings_for(rec, truth=None, scale_m: float | None = None) -> list[str]:
+    """Warning lines for a reconstruction's summary (empty when nothing to say).
+
+    * the position leaves its 3-σ envelope against a reference (``truth``: any
+      object with ``.position`` (N, 3) m on the same time base);
+    * the 1-σ envelope exceeds the trial's scale (``scale_m``, default the extent of
+      the reconstructed path or 1 m): "position is not meaningful beyond t = … s";
+    * an unaided trial long enough to drift: which aid would fit.
+
+    Without envelopes (``rec.sigma_position`` missing) only the last applies.
+    """
+    lines: list[str] = []
+    sig = getattr(rec, "sigma_position", None)
+    t = rec.time
+    aid = rec.settings.get("aid")
+    if sig is not None:
+        if truth is not None and getattr(truth, "position", None) is not None and truth.position.shape == rec.position.shape:
+            err = np.abs(rec.position - truth.position)
+            out = err > 3.0 * sig + 1e-9
+            if out.any():
+                k = int(np.argmax(out.any(axis=1)))
+                lines.append(
+                    f"warning    position leaves its 3-sigma envelope at t = {t[k]:.3f} s "
+                    f"({100 * out.any(axis=1).mean():.1f}% of samples): the noise model is too optimistic"
+                )
+        s = np.linalg.norm(sig, axis=1)
+        scale = scale_m
+        if scale is None:
+            ext = np.ptp(rec.position, axis=0)
+            scale = max(float(np.linalg.norm(ext)), 1.0)
+        bad = s > scale
+        if bad.any():
+            k = int(np.argmax(bad))
+            lines.append(
+                f"warning    position is not meaningful beyond t = {t[k]:.3f} s (1-sigma {s[k]:.3g} m "
+                f"exceeds the trial's scale {scale:.3g} m)" + ("" if aid else "; try --aid zupt for walking, "
+                "or a rest bias (--gyro-bias rest) and levelling (--level), or use the attitude only")
+            )
+    elif aid is None:
+        dur = float(t[-1] - t[0])
+        if dur > 10.0 and rec.settings.get("gyro_bias") is None:
+            lines.append(
+                f"warning    {dur:.0f} s integrated without aids: position drifts without bound "
+                "(try --gyro-bias rest --level, --aid zupt for a foot, or use the attitude only)"
+            )
+    return lines
+
+
+def ellipsoid_axes(cov: np.ndarray, n_sigma: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Principal semi-axes of the n-σ ellipsoid of covariances ``cov`` (N, 3, 3).
+
+    Returns ``(radii (N, 3), axes (N, 3, 3))`` with ``axes[:, :, i]`` the unit
+    direction of radius ``radii[:, i]``, ``radii = n_sigma · √eig(cov)``: draw an
+    ellipsoid with those radii, rotated by ``axes`` (a rotation matrix, det +1),
+    centred on the position.  For viewers (rerun ``Ellipsoids3D``, a viser mesh).
+
+    Examples
+    --------
+    >>> r, a = ellipsoid_axes(np.diag([4.0, 1.0, 9.0])[None])
+    >>> r.round(6).tolist()
+    [[1.0, 2.0, 3.0]]
+    """
+    w, v = np.linalg.eigh(np.asarray(cov, dtype=float))
+    v = v * np.sign(np.linalg.det(v))[:, None, None]
+    return n_sigma * np.sqrt(np.maximum(w, 0.0)), v
