@@ -39,7 +39,7 @@ import numpy as np
 
 from .trial import InputError, Trial
 
-__all__ = ["NoiseModel", "parse_noise", "allan_deviation", "from_rest", "propagate", "Envelope", "CONSUMER"]
+__all__ = ["NoiseModel", "parse_noise", "allan_deviation", "from_rest", "propagate", "propagate_arrays", "Envelope", "CONSUMER"]
 
 _DEG = math.pi / 180.0
 _G = 9.80665
@@ -332,16 +332,24 @@ def propagate(rec, noise: Mapping[str, Any] | NoiseModel, *, tilt_sigma_rad: flo
     >>> round(float(env.sigma_attitude_axes[-1, 0]), 6)   # ARW: N √t = 1e-3 rad
     0.001
     """
-    from .zupt import _error_state_inputs, run_filter
+    from .zupt import _error_state_inputs
 
-    model = parse_noise(noise)
-    n = rec.n
+    c, fi = _error_state_inputs(rec)
+    return propagate_arrays(rec.time, c, fi, parse_noise(noise), tilt_sigma_rad=tilt_sigma_rad,
+                            heading_sigma_rad=heading_sigma_rad)
+
+
+def propagate_arrays(time: np.ndarray, dcm: np.ndarray, specific_force_inertial: np.ndarray, model: NoiseModel, *,
+                     tilt_sigma_rad: float = 0.0, heading_sigma_rad: float = 0.0) -> Envelope:
+    """:func:`propagate` on arrays: time (N,) s, DCM (N, 3, 3) body → inertial, ``C f`` (N, 3) m/s²."""
+    from .zupt import run_filter
+
+    n = time.shape[0]
     p0 = np.zeros(15)
     p0[0:2] = tilt_sigma_rad**2
     p0[2] = heading_sigma_rad**2
     p0[9:12] = model.gyro_bias**2
     p0[12:15] = model.accel_bias**2
-    c, fi = _error_state_inputs(rec)
-    out = run_filter(rec.time, c, fi, np.zeros((n, 3)), np.zeros(n, dtype=bool), np.diag(p0), np.zeros(15),
+    out = run_filter(time, dcm, specific_force_inertial, np.zeros((n, 3)), np.zeros(n, dtype=bool), np.diag(p0), np.zeros(15),
                      model, zupt_sigma=1.0, smooth=False)
     return out.envelope()

@@ -52,6 +52,7 @@ __all__ = [
     "run_filter",
     "FilterResult",
     "warnings_for",
+    "summary_lines",
     "ellipsoid_axes",
     "stance_intervals",
     "STANCE_WINDOW_S",
@@ -631,11 +632,13 @@ def warnings_for(rec, truth=None, scale_m: float | None = None) -> list[str]:
 
     * the position leaves its 3-σ envelope against a reference (``truth``: any
       object with ``.position`` (N, 3) m on the same time base);
-    * the 1-σ envelope exceeds the trial's scale (``scale_m``, default the extent of
-      the reconstructed path or 1 m): "position is not meaningful beyond t = … s";
-    * an unaided trial long enough to drift: which aid would fit.
+    * the 1-σ envelope exceeds the trial's scale (``scale_m``; default the extent
+      of the path for a ZUPT-aided walk, else 1 m): "position is not meaningful
+      beyond t = … s", with the aid that fits.
 
-    Without envelopes (``rec.sigma_position`` missing) only the last applies.
+    Without envelopes (``rec.sigma_position`` missing) and without a reference,
+    the envelope is propagated with the rest's Allan noise (or
+    :data:`strapdown.noise.CONSUMER`) on at most 20,000 samples.
     """
     lines: list[str] = []
     sig = getattr(rec, "sigma_position", None)
@@ -654,8 +657,7 @@ def warnings_for(rec, truth=None, scale_m: float | None = None) -> list[str]:
         s = np.linalg.norm(sig, axis=1)
         scale = scale_m
         if scale is None:
-            ext = np.ptp(rec.position, axis=0)
-            scale = max(float(np.linalg.norm(ext)), 1.0)
+            scale = max(float(np.linalg.norm(np.ptp(rec.position, axis=0))), 1.0) if aid == "zupt" else 1.0
         bad = s > scale
         if bad.any():
             k = int(np.argmax(bad))
@@ -664,14 +666,63 @@ def warnings_for(rec, truth=None, scale_m: float | None = None) -> list[str]:
                 f"exceeds the trial's scale {scale:.3g} m)" + ("" if aid else "; try --aid zupt for walking, "
                 "or a rest bias (--gyro-bias rest) and levelling (--level), or use the attitude only")
             )
-    elif aid is None:
-        dur = float(t[-1] - t[0])
-        if dur > 10.0 and rec.settings.get("gyro_bias") is None:
-            lines.append(
-                f"warning    {dur:.0f} s integrated without aids: position drifts without bound "
-                "(try --gyro-bias rest --level, --aid zupt for a foot, or use the attitude only)"
-            )
+    elif aid is None and truth is None:
+        # No envelope asked for: judge the drift with the rest's noise (or a consumer IMU's), on ≤ 20k samples.
+        lines += _default_envelope_warning(rec)
     return lines
+
+
+def _default_envelope_warning(rec) -> list[str]:
+    from .aids import detect_rest
+    from .noise import propagate_arrays
+
+    model, gn = CONSUMER, float(np.linalg.norm(rec.gravity)) or 9.80665
+    try:
+        model = from_rest(rec.trial, detect_rest(rec.trial, gn), gn, CONSUMER)
+    except InputError:
+        pass
+    step = max(1, int(math.ceil(rec.n / 20000)))
+    idx = np.arange(0, rec.n, step)
+    c, fi = _error_state_inputs(rec)
+    if rec.settings.get("gyro_bias") is None:
+        model = replace(model, gyro_bias=max(model.gyro_bias, CONSUMER.gyro_bias))
+    env = propagate_arrays(rec.time[idx], c[idx], fi[idx], model, tilt_sigma_rad=1e-3)
+    s = np.linalg.norm(env.sigma_position, axis=1)
+    scale = 1.0  # body-mounted trials (head, hand, sled) move a few metres at most
+    bad = s > scale
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    hint = "--aid zupt for a foot"
+    if rec.settings.get("gyro_bias") is None:
+        hint += ", --gyro-bias rest --level when the trial starts at rest"
+    return [
+        f"warning    position is not meaningful beyond t = {rec.time[idx[k]]:.3f} s: its 1-sigma envelope "
+        f"passes {scale:g} m (noise: {model.source}); try {hint}, or use the attitude only"
+    ]
+
+
+def summary_lines(rec, truth=None) -> list[str]:
+    """Lines for the CLI summary: the aid and its envelope (when used), then :func:`warnings_for`."""
+    lines: list[str] = []
+    st = getattr(rec, "stance", None)
+    if st is not None:
+        nph = stance_intervals(st).shape[0]
+        bg = getattr(rec, "gyro_bias_estimate", np.zeros(3))
+        lines.append(
+            f"aid        zupt: {nph} stance phases ({100 * st.mean():.1f}% of samples), "
+            f"gyro bias {np.array2string(np.asarray(bg), precision=5)} rad/s"
+        )
+    sig = getattr(rec, "sigma_position", None)
+    if sig is not None:
+        src = getattr(getattr(rec, "noise", None), "source", "?")
+        lines.append(
+            f"1-sigma    final position {np.array2string(sig[-1], precision=4)} m, "
+            f"attitude {np.degrees(rec.sigma_attitude[-1]):.3g} deg (noise: {src})"
+        )
+    if truth is not None and getattr(truth, "time", None) is not None and truth.time.shape != rec.time.shape:
+        truth = None
+    return lines + warnings_for(rec, truth)
 
 
 def ellipsoid_axes(cov: np.ndarray, n_sigma: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

@@ -109,4 +109,7 @@ def summary(loaded: Loaded, rec: Any, seq: str = "ZYX") -> str:
             f"{np.linalg.norm(rec.position - truth.position, axis=1).max():.3e} m, max velocity error "
             f"{np.linalg.norm(rec.velocity - truth.velocity, axis=1).max():.3e} m/s"
         )
+    from ..zupt import summary_lines  # ZUPT/noise lines and honest drift warnings
+
+    lines += summary_lines(rec, truth)
     return "\n".join(lines)

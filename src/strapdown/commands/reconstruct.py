@@ -51,6 +51,8 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
                    help="integrate from time T (s); the initial state applies there, the rest window may lie before")
     g.add_argument("--alpha-window", type=float, default=None, metavar="S",
                    help="smoothing window (s) of the angular-acceleration derivative (default: none)")
+    g.add_argument("--aid", choices=("zupt",), default=None,
+                   help="zupt: zero-velocity updates for a foot-mounted IMU (Kalman filter + RTS smoother)")
 
 
 def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]:
@@ -81,6 +83,8 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
         bias = _floats(3)(bias)
     kw = dict(method=args.method, gravity=gravity, alpha_window=args.alpha_window, gyro_bias=bias,
               rest=rest, level_from_rest=args.level, start=args.start)
+    if getattr(args, "aid", None):
+        kw["aid"] = args.aid
     return init, kw
 
 
