@@ -1,0 +1,196 @@
+"""Stride lengths: strapdown's ZUPT smoother vs gaitmap's RtsKalman on the gaitmap sample, against mocap.
+
+Data: ``../shared/data/gaitmap`` beside the checkout (NilsPod IMUs on both shoes, 204.8 Hz,
+gyro in deg/s; optical heel markers L_FCC / R_FCC in mm at 100 Hz; stride events).  Both
+methods get the same IMU samples (per foot, the whole recording) and are evaluated on the
+same strides: ``start`` → ``end`` of ``stride_events_sample.csv`` (mid-stance to
+mid-stance).  Stride length = horizontal distance between the positions at the two
+instants; the reference is the heel marker's horizontal displacement over the same
+instants (interpolated to IMU time).
+
+gaitmap 2.6 pins numpy < 2.1 and pandas < 2.4, so it lives in its own environment::
+
+    python3 -m venv venv-gaitmap
+    venv-gaitmap/bin/pip install gaitmap "numpy<2.1" "pandas<2.4" -e .
+    venv-gaitmap/bin/python benchmarks/bench_gait.py --repeats 5
+
+Without gaitmap installed only strapdown's table is printed.  ``--numba`` also times
+strapdown's filter recursion in pure Python against the numba build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import strapdown as sd
+from strapdown import quaternion as Q
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE.parent.parent / "shared" / "data" / "gaitmap"
+RATE = 204.8
+MOCAP_RATE = 100.0
+
+
+def load(folder: Path):
+    """IMU per foot (acc m/s², gyro deg/s), mocap heel (m), stride events; own small reader."""
+    imu = pd.read_csv(folder / "imu_sample.csv", header=[0, 1], index_col=0)
+    mocap = pd.read_csv(folder / "mocap_sample.csv", header=[0, 1], index_col=0)
+    events = pd.read_csv(folder / "stride_events_sample.csv")
+    feet = {}
+    for foot, sensor, marker in (("left", "left_sensor", "L_FCC"), ("right", "right_sensor", "R_FCC")):
+        d = imu[sensor]
+        acc = d[["acc_x", "acc_y", "acc_z"]].to_numpy(float)
+        gyr = d[["gyr_x", "gyr_y", "gyr_z"]].to_numpy(float)
+        heel = mocap[marker][["x", "y", "z"]].to_numpy(float) / 1000.0
+        ev = events[events["foot"] == foot][["start", "end"]].to_numpy(int)
+        feet[foot] = dict(acc=acc, gyr_dps=gyr, heel=heel, strides=ev, frame=d)
+    return feet
+
+
+def heel_at(heel: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """Heel position (m) at IMU sample indices (linear interpolation of the 100 Hz track)."""
+    tm = np.arange(heel.shape[0]) / MOCAP_RATE
+    t = samples / RATE
+    return np.stack([np.interp(t, tm, heel[:, i]) for i in range(3)], 1)
+
+
+def horiz(p_start: np.ndarray, p_end: np.ndarray) -> np.ndarray:
+    return np.linalg.norm((p_end - p_start)[:, :2], axis=1)
+
+
+def initial_orientation(acc: np.ndarray, n: int = 8) -> np.ndarray:
+    """wxyz rotating the mean specific force of the first n samples onto +z (yaw 0)."""
+    f = acc[:n].mean(0)
+    f = f / np.linalg.norm(f)
+    z = np.array([0.0, 0.0, 1.0])
+    ax = np.cross(f, z)
+    s, c = np.linalg.norm(ax), float(f @ z)
+    return Q.axis_angle(ax / s, np.arctan2(s, c)) if s > 0 else np.array([1.0, 0, 0, 0])
+
+
+def run_strapdown(foot: dict):
+    acc, gyr = foot["acc"], np.radians(foot["gyr_dps"])
+    t = np.arange(acc.shape[0]) / RATE
+    trial = sd.Trial(t, acc, gyro=gyr, name="gaitmap")
+    init = sd.InitialState(orientation=initial_orientation(acc))
+    rec = sd.reconstruct(trial, init, aid="zupt")
+    return rec.position
+
+
+def run_gaitmap(foot: dict):
+    from gaitmap.trajectory_reconstruction import RtsKalman
+    from scipy.spatial.transform import Rotation
+
+    q0 = Q.to_xyzw(initial_orientation(foot["acc"]))
+    kf = RtsKalman(initial_orientation=Rotation.from_quat(q0))
+    kf.estimate(foot["frame"], sampling_rate_hz=RATE)
+    # position_ has len(data) + 1 rows: row i is the position before sample i.
+    return kf.position_.to_numpy()[:-1]
+
+
+def timed(fn, foot, repeats):
+    fn(foot)  # warm-up: numba compilation, caches
+    ts = []
+    out = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn(foot)
+        ts.append(time.perf_counter() - t0)
+    return out, statistics.median(ts), min(ts)
+
+
+def table(name: str, rows: list[tuple]) -> str:
+    lines = [f"\n{name}", f"| foot | stride | start | end | mocap (m) | estimate (m) | error (cm) |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]:.4f} | {100 * (r[5] - r[4]):+.2f} |")
+    err = np.array([abs(r[5] - r[4]) for r in rows])
+    lines.append(f"MAE {100 * err.mean():.2f} cm, max {100 * err.max():.2f} cm, {len(rows)} strides")
+    return "\n".join(lines)
+
+
+def bench_numba(feet, repeats: int) -> None:
+    """The filter recursion alone, numba vs the same code in Python, on the left foot."""
+    from strapdown import zupt
+
+    foot = feet["left"]
+    t = np.arange(foot["acc"].shape[0]) / RATE
+    trial = sd.Trial(t, foot["acc"], gyro=np.radians(foot["gyr_dps"]))
+    rec = sd.reconstruct(trial, sd.InitialState(orientation=initial_orientation(foot["acc"])))
+    c, fi = zupt._error_state_inputs(rec)
+    st = zupt.detect_stance(trial)
+    p0 = zupt._prior(sd.noise.CONSUMER, 1e-3, 1e-4)
+    args = (rec.time, c, fi, rec.velocity, st, p0, np.zeros(15), sd.noise.CONSUMER, 0.01)
+    res = {}
+    for compiled in (True, False):
+        zupt.run_filter(*args, compiled=compiled)
+        ts = []
+        for _ in range(repeats if compiled else 1):
+            t0 = time.perf_counter()
+            zupt.run_filter(*args, compiled=compiled)
+            ts.append(time.perf_counter() - t0)
+        res[compiled] = statistics.median(ts)
+    n = rec.n
+    print(f"\nfilter + RTS smoother on {n} samples: numba {res[True]:.3f} s ({1e6 * res[True] / n:.1f} µs/sample), "
+          f"Python {res[False]:.2f} s ({1e6 * res[False] / n:.0f} µs/sample): numba ×{res[False] / res[True]:.0f}; "
+          f"1M samples ≈ {res[True] / n * 1e6:.1f} s compiled")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DATA)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--numba", action="store_true", help="also time the recursion in Python vs numba")
+    args = ap.parse_args(argv)
+    feet = load(args.data)
+    try:
+        import gaitmap  # noqa: F401
+
+        have_gaitmap = True
+    except ImportError:
+        have_gaitmap = False
+        print("gaitmap not installed in this environment: strapdown only (see the module docstring)")
+    results = {"strapdown": [], "gaitmap": []}
+    times = {"strapdown": [], "gaitmap": []}
+    for name, foot in feet.items():
+        s, e = foot["strides"][:, 0], foot["strides"][:, 1]
+        ref = horiz(heel_at(foot["heel"], s), heel_at(foot["heel"], e))
+        methods = [("strapdown", run_strapdown)] + ([("gaitmap", run_gaitmap)] if have_gaitmap else [])
+        for mname, fn in methods:
+            pos, med, best = timed(fn, foot, args.repeats)
+            times[mname].append((med, best))
+            est = horiz(pos[s], pos[e])
+            results[mname] += [(name, i, int(s[i]), int(e[i]), ref[i], est[i]) for i in range(len(s))]
+    n = feet["left"]["acc"].shape[0]
+    for mname in ("strapdown", "gaitmap"):
+        if results[mname]:
+            print(table(f"{mname}: stride length vs mocap heel marker (same strides)", results[mname]))
+    print("\n| method | MAE (cm) | median time per foot (s) | best (s) | samples per foot |")
+    print("|---|---:|---:|---:|---:|")
+    mae = {}
+    for mname in ("strapdown", "gaitmap"):
+        if results[mname]:
+            mae[mname] = 100 * np.mean([abs(r[5] - r[4]) for r in results[mname]])
+            med = np.mean([t[0] for t in times[mname]])
+            best = np.mean([t[1] for t in times[mname]])
+            print(f"| {mname} | {mae[mname]:.2f} | {med:.3f} | {best:.3f} | {n} |")
+    if len(mae) == 2:
+        ts = np.mean([t[0] for t in times["strapdown"]])
+        tg = np.mean([t[0] for t in times["gaitmap"]])
+        print(f"\n- MAE strapdown {mae['strapdown']:.2f} cm vs gaitmap {mae['gaitmap']:.2f} cm: "
+              f"{'met' if mae['strapdown'] <= mae['gaitmap'] else 'MISSED'} (goal: ≤ gaitmap's)")
+        print(f"- time strapdown {ts:.3f} s vs gaitmap {tg:.3f} s per foot: ×{tg / ts:.2f} "
+              f"({'met' if ts < tg else 'MISSED'}; goal: faster)")
+    if args.numba:
+        bench_numba(feet, args.repeats)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
