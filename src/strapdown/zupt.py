@@ -28,8 +28,9 @@ Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
 
 The recursion is sequential; it runs compiled with numba when available
 (``benchmarks/bench_gait.py`` measures the gain) and in Python otherwise.  Memory
-stays O(N): the forward pass keeps (x, P) every 512 samples and the backward pass
-recomputes each block of filtered covariances from its checkpoint.
+stays O(N): up to 100,000 samples the filtered covariances are kept (1.8 kB per
+sample); beyond, the forward pass keeps (x, P) every 4096 samples and the backward
+pass recomputes each block of filtered covariances from its checkpoint.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ STANCE_GYRO_RAD_S = 0.6
 #: … and RMS deviation of the specific force from gravity along its mean direction (m/s²).
 STANCE_ACCEL_M_S2 = 1.0
 
-_BLOCK = 512
+_BLOCK = 4096
+_ONE_BLOCK_MAX = 100_000
 
 
 # --- stance detection --------------------------------------------------------------------------
@@ -155,150 +157,296 @@ def stance_intervals(stance: np.ndarray) -> np.ndarray:
 # --- the Kalman recursion (sequential; numba when available) ------------------------------------
 
 
-def _phi_q(h, c, f, qg, qa, qbg, qba, phi, q):
-    """Transition Φ (15×15) and discrete noise Q_d over one step, written into ``phi`` and ``q``."""
+# Sparsity of Φ (static): row i has nonzeros only in these columns (−1 pads).
+def _phi_pattern():
+    nz = -np.ones((15, 11), dtype=np.int64)
+    for i in range(15):
+        if i < 3:
+            cols = [i, 9, 10, 11]
+        elif i < 6:
+            cols = [0, 1, 2, i, 9, 10, 11, 12, 13, 14]
+        elif i < 9:
+            cols = [0, 1, 2, i - 3, i, 9, 10, 11, 12, 13, 14]
+        else:
+            cols = [i]
+        nz[i, : len(cols)] = cols
+    return nz
+
+
+_NZ = _phi_pattern()
+
+
+def _phi(h, c, f, phi):
+    """Transition Φ = I + A h + A²h²/2 + A³h³/6 over one step (15×15), written into ``phi``.
+
+    ``c`` (3×3) and ``f`` (3,) are the nominal DCM and inertial specific force
+    over the step (mean of its two samples).
+    """
     for i in range(15):
         for j in range(15):
             phi[i, j] = 0.0
-            q[i, j] = 0.0
         phi[i, i] = 1.0
-    # [f]× (skew of the inertial specific force)
-    fx = np.zeros((3, 3))
-    fx[0, 1] = -f[2]
-    fx[0, 2] = f[1]
-    fx[1, 0] = f[2]
-    fx[1, 2] = -f[0]
-    fx[2, 0] = -f[1]
-    fx[2, 1] = f[0]
-    fxc = fx @ c
+    fx00, fx01, fx02 = 0.0, -f[2], f[1]
+    fx10, fx11, fx12 = f[2], 0.0, -f[0]
+    fx20, fx21, fx22 = -f[1], f[0], 0.0
     h2, h3 = 0.5 * h * h, h * h * h / 6.0
+    for j in range(3):
+        # [f]× C, column j
+        a0 = fx00 * c[0, j] + fx01 * c[1, j] + fx02 * c[2, j]
+        a1 = fx10 * c[0, j] + fx11 * c[1, j] + fx12 * c[2, j]
+        a2 = fx20 * c[0, j] + fx21 * c[1, j] + fx22 * c[2, j]
+        for i in range(3):
+            cij = c[i, j]
+            phi[i, 9 + j] = -cij * h  # φ ← −C δb_g h
+            phi[3 + i, 12 + j] = -cij * h  # δv ← −C δb_a h
+            phi[6 + i, 12 + j] = -cij * h2
+        phi[3, 9 + j], phi[4, 9 + j], phi[5, 9 + j] = a0 * h2, a1 * h2, a2 * h2  # δv ← [f]× C δb_g h²/2
+        phi[6, 9 + j], phi[7, 9 + j], phi[8, 9 + j] = a0 * h3, a1 * h3, a2 * h3
+    fx = ((fx00, fx01, fx02), (fx10, fx11, fx12), (fx20, fx21, fx22))
     for i in range(3):
         for j in range(3):
-            phi[i, 9 + j] = -c[i, j] * h  # φ ← −C δb_g h
-            phi[3 + i, j] = -fx[i, j] * h  # δv ← −[f]× φ h
-            phi[3 + i, 12 + j] = -c[i, j] * h  # δv ← −C δb_a h
-            phi[3 + i, 9 + j] = fxc[i, j] * h2  # δv ← [f]× C δb_g h²/2
-            phi[6 + i, j] = -fx[i, j] * h2  # δp ← −[f]× φ h²/2
-            phi[6 + i, 12 + j] = -c[i, j] * h2
-            phi[6 + i, 9 + j] = fxc[i, j] * h3
+            phi[3 + i, j] = -fx[i][j] * h  # δv ← −[f]× φ h
+            phi[6 + i, j] = -fx[i][j] * h2
         phi[6 + i, 3 + i] = h
-    qc = np.zeros(15)
-    for i in range(3):
-        qc[i], qc[3 + i], qc[9 + i], qc[12 + i] = qg, qa, qbg, qba
-    # Q_d = ½ (Φ Q Φᵀ + Q) h
+
+
+def _predict(phi, p, qdiag, h, tmp, out):
+    """``out = Φ (P + Q h/2) Φᵀ + Q h/2`` (= Φ P Φᵀ + ½(Φ Q Φᵀ + Q) h), using Φ's sparsity."""
     for i in range(15):
+        p[i, i] += 0.5 * h * qdiag[i]
+    for i in range(15):  # tmp = Φ P
         for j in range(15):
             s = 0.0
-            for m in range(15):
-                s += phi[i, m] * qc[m] * phi[j, m]
-            q[i, j] = 0.5 * h * s
-        q[i, i] += 0.5 * h * qc[i]
+            for m in range(11):
+                k = _NZ[i, m]
+                if k < 0:
+                    break
+                s += phi[i, k] * p[k, j]
+            tmp[i, j] = s
+    for i in range(15):
+        p[i, i] -= 0.5 * h * qdiag[i]
+    for i in range(15):  # out = tmp Φᵀ, symmetric: lower triangle, mirrored
+        for j in range(i + 1):
+            s = 0.0
+            for m in range(11):
+                k = _NZ[j, m]
+                if k < 0:
+                    break
+                s += tmp[i, k] * phi[j, k]
+            out[i, j] = s
+            out[j, i] = s
+    for i in range(15):
+        out[i, i] += 0.5 * h * qdiag[i]
 
 
-def _update(x, p, vnom, r):
-    """ZUPT measurement update in place: z = −v_nom, H = [0 I 0 0 0] (Joseph form)."""
-    s = p[3:6, 3:6].copy()
+def _phi_x(phi, x, out):
+    for i in range(15):
+        s = 0.0
+        for m in range(11):
+            k = _NZ[i, m]
+            if k < 0:
+                break
+            s += phi[i, k] * x[k]
+        out[i] = s
+
+
+def _update(x, p, vnom, r, k, hp):
+    """ZUPT measurement update in place: z = −v_nom, H = [0 I 0 0 0]; P ← P − K H P (symmetrised).
+
+    ``k`` (15×3) and ``hp`` (3×15) are work arrays.
+    """
+    a, b, c = p[3, 3] + r, p[3, 4], p[3, 5]
+    d, e, f = p[4, 3], p[4, 4] + r, p[4, 5]
+    g, h, i = p[5, 3], p[5, 4], p[5, 5] + r
+    c00, c01, c02 = e * i - f * h, c * h - b * i, b * f - c * e  # S⁻¹ by cofactors (S is 3×3, SPD)
+    c10, c11, c12 = f * g - d * i, a * i - c * g, c * d - a * f
+    c20, c21, c22 = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * c00 + b * c10 + c * c20
+    inv = 1.0 / det
+    for m in range(15):
+        p3, p4, p5 = p[m, 3], p[m, 4], p[m, 5]
+        k[m, 0] = (p3 * c00 + p4 * c10 + p5 * c20) * inv
+        k[m, 1] = (p3 * c01 + p4 * c11 + p5 * c21) * inv
+        k[m, 2] = (p3 * c02 + p4 * c12 + p5 * c22) * inv
+    y0, y1, y2 = -vnom[0] - x[3], -vnom[1] - x[4], -vnom[2] - x[5]
+    for m in range(15):
+        x[m] += k[m, 0] * y0 + k[m, 1] * y1 + k[m, 2] * y2
+    for j in range(15):
+        hp[0, j], hp[1, j], hp[2, j] = p[3, j], p[4, j], p[5, j]
+    for m in range(15):
+        for j in range(m + 1):
+            v = p[m, j] - (k[m, 0] * hp[0, j] + k[m, 1] * hp[1, j] + k[m, 2] * hp[2, j])
+            w = p[j, m] - (k[j, 0] * hp[0, m] + k[j, 1] * hp[1, m] + k[j, 2] * hp[2, m])
+            p[m, j] = 0.5 * (v + w)
+            p[j, m] = p[m, j]
+
+
+def _step_inputs(t, c, fi, k, cm, fm):
     for i in range(3):
-        s[i, i] += r
-    si = np.linalg.inv(s)
-    k = np.ascontiguousarray(p[:, 3:6]) @ si  # (15, 3)
-    y = -vnom - x[3:6]
-    x += k @ y
-    ikh = np.eye(15)
-    ikh[:, 3:6] -= k
-    pn = ikh @ p @ ikh.T + r * (k @ k.T)
-    p[:, :] = 0.5 * (pn + pn.T)
+        fm[i] = 0.5 * (fi[k, i] + fi[k + 1, i])
+        for j in range(3):
+            cm[i, j] = 0.5 * (c[k, i, j] + c[k + 1, i, j])
+    return t[k + 1] - t[k]
 
 
-def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, xs, ps, store):
-    """Filter samples k0 … k1−1 from the prior (x, p) at k0; returns nothing, x, p become the prior at k1.
+def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, store):
+    """Filter samples k0 … k1−1 from the prior (x, p) at k0; x, p become the prior at k1.
 
     With ``store``, x_{k|k}, P_{k|k} go to xs[k − k0], ps[k − k0].
     """
     n = t.shape[0]
     phi = np.empty((15, 15))
-    q = np.empty((15, 15))
+    tmp = np.empty((15, 15))
+    pn = np.empty((15, 15))
+    xn = np.empty(15)
+    cm = np.empty((3, 3))
+    fm = np.empty(3)
+    kg = np.empty((15, 3))
+    hp = np.empty((3, 15))
     for k in range(k0, k1):
         if stance[k]:
-            _update(x, p, vnom[k], prm[4])
+            _update(x, p, vnom[k], prm[4], kg, hp)
         if store:
             xs[k - k0] = x
             ps[k - k0] = p
         if k + 1 < n:
-            cm = 0.5 * (c[k] + c[k + 1])
-            fm = 0.5 * (fi[k] + fi[k + 1])
-            _phi_q(t[k + 1] - t[k], cm, fm, prm[0], prm[1], prm[2], prm[3], phi, q)
-            x[:] = phi @ x
-            pn = phi @ p @ phi.T + q
-            p[:, :] = 0.5 * (pn + pn.T)
+            h = _step_inputs(t, c, fi, k, cm, fm)
+            _phi(h, cm, fm, phi)
+            _phi_x(phi, x, xn)
+            x[:] = xn
+            _predict(phi, p, qdiag, h, tmp, pn)
+            p[:, :] = pn
 
 
-def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, out_x, out_pth, out_pv, out_pp):
+def _rts_step(pp, phipf, xf, pf, xp, xn, pn, lw, gm, tmp, xk, pk):
+    """One RTS step: G = P_f Φᵀ P_p⁻¹ (Cholesky of P_p), x_s = x_f + G (x_s⁺ − x_p),
+    P_s = P_f + G (P_s⁺ − P_p) Gᵀ.  ``phipf`` = Φ P_f; lw, gm, tmp are work arrays."""
+    m = 15
+    for i in range(m):  # P_p = L Lᵀ
+        for j in range(i + 1):
+            s = pp[i, j]
+            for q in range(j):
+                s -= lw[i, q] * lw[j, q]
+            if i == j:
+                lw[i, i] = math.sqrt(s) if s > 0.0 else 1e-300
+            else:
+                lw[i, j] = s / lw[j, j]
+    # X = P_p⁻¹ (Φ P_f) column by column; G = Xᵀ
+    for col in range(m):
+        for i in range(m):  # L y = b
+            s = phipf[i, col]
+            for q in range(i):
+                s -= lw[i, q] * tmp[q, col]
+            tmp[i, col] = s / lw[i, i]
+        for i in range(m - 1, -1, -1):  # Lᵀ x = y
+            s = tmp[i, col]
+            for q in range(i + 1, m):
+                s -= lw[q, i] * gm[col, q]
+            gm[col, i] = s / lw[i, i]
+    for i in range(m):
+        s = xf[i]
+        for q in range(m):
+            s += gm[i, q] * (xn[q] - xp[q])
+        xk[i] = s
+    for i in range(m):  # tmp = G (P_s⁺ − P_p)
+        for j in range(m):
+            s = 0.0
+            for q in range(m):
+                s += gm[i, q] * (pn[q, j] - pp[q, j])
+            tmp[i, j] = s
+    for i in range(m):  # P_s = P_f + tmp Gᵀ (symmetric)
+        for j in range(i + 1):
+            s = 0.0
+            for q in range(m):
+                s += tmp[i, q] * gm[j, q]
+            v = pf[i, j] + s
+            pk[i, j] = v
+            pk[j, i] = v
+
+
+def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, out_pv, out_pp):
     """Forward filter with checkpoints, then (``smooth``) the RTS pass block by block, last block first.
 
     Writes the smoothed (or filtered) error state (N, 15), attitude and position
     covariances (N, 3, 3) and the velocity variances (N, 3).
     """
     n = t.shape[0]
-    nb = (n + _BLOCK - 1) // _BLOCK
+    nb = (n + block - 1) // block
+    qdiag = np.zeros(15)
+    for i in range(3):
+        qdiag[i], qdiag[3 + i], qdiag[9 + i], qdiag[12 + i] = prm[0], prm[1], prm[2], prm[3]
     cx = np.empty((nb, 15))
     cp = np.empty((nb, 15, 15))
     x = x0.copy()
     p = p0.copy()
-    xs = np.empty((_BLOCK, 15))
-    ps = np.empty((_BLOCK, 15, 15))
-    for b in range(nb):
+    xs = np.empty((block, 15))
+    ps = np.empty((block, 15, 15))
+    for b in range(nb - 1):  # checkpoints: the prior at the start of every block
         cx[b] = x
         cp[b] = p
-        _forward(t, c, fi, vnom, stance, b * _BLOCK, min((b + 1) * _BLOCK, n), x, p, prm, xs, ps, False)
+        _forward(t, c, fi, vnom, stance, b * block, (b + 1) * block, x, p, prm, qdiag, xs, ps, False)
+    cx[nb - 1] = x
+    cp[nb - 1] = p
     phi = np.empty((15, 15))
-    q = np.empty((15, 15))
+    tmp = np.empty((15, 15))
+    pp = np.empty((15, 15))
+    xp = np.empty(15)
+    cm = np.empty((3, 3))
+    fm = np.empty(3)
     xn = np.zeros(15)  # smoothed state at k + 1
     pn = np.zeros((15, 15))
+    xk = np.empty(15)
+    pk = np.empty((15, 15))
+    lw = np.empty((15, 15))
+    gm = np.empty((15, 15))
+    tmp2 = np.empty((15, 15))
     for b in range(nb - 1, -1, -1):
-        k0, k1 = b * _BLOCK, min((b + 1) * _BLOCK, n)
+        k0, k1 = b * block, min((b + 1) * block, n)
         x = cx[b].copy()
         p = cp[b].copy()
-        _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, xs, ps, True)
+        _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, True)
         for k in range(k1 - 1, k0 - 1, -1):
             xf = xs[k - k0]
             pf = ps[k - k0]
             if k == n - 1 or not smooth:
-                xk = xf.copy()
-                pk = pf.copy()
+                xk[:] = xf
+                pk[:, :] = pf
             else:
-                cm = 0.5 * (c[k] + c[k + 1])
-                fm = 0.5 * (fi[k] + fi[k + 1])
-                _phi_q(t[k + 1] - t[k], cm, fm, prm[0], prm[1], prm[2], prm[3], phi, q)
-                pp = phi @ pf @ phi.T + q
-                pp = 0.5 * (pp + pp.T)
-                xp = phi @ xf
-                g = np.linalg.solve(pp, phi @ pf).T  # G = P_f Φᵀ P_p⁻¹
-                xk = xf + g @ (xn - xp)
-                pk = pf + g @ (pn - pp) @ g.T
-                pk = 0.5 * (pk + pk.T)
+                h = _step_inputs(t, c, fi, k, cm, fm)
+                _phi(h, cm, fm, phi)
+                _predict(phi, pf, qdiag, h, tmp, pp)
+                _phi_x(phi, xf, xp)
+                for i in range(15):  # tmp = Φ P_f
+                    for j in range(15):
+                        s = 0.0
+                        for m in range(11):
+                            kk = _NZ[i, m]
+                            if kk < 0:
+                                break
+                            s += phi[i, kk] * pf[kk, j]
+                        tmp[i, j] = s
+                _rts_step(pp, tmp, xf, pf, xp, xn, pn, lw, gm, tmp2, xk, pk)
             out_x[k] = xk
             out_pth[k] = pk[0:3, 0:3]
             out_pp[k] = pk[6:9, 6:9]
             for i in range(3):
                 out_pv[k, i] = pk[3 + i, 3 + i]
-            xn = xk
-            pn = pk
+            xn[:] = xk
+            pn[:, :] = pk
 
 
-try:  # numba: the recursion above compiled (measured ≈ ×100 on 10⁵ samples, bench_gait.py)
+try:  # numba: the recursion above compiled (bench_gait.py --numba measures the gain)
     import numba
 
     _jit = numba.njit(cache=True, nogil=True)
-    _phi_q_c = _jit(_phi_q)
-    _update_c = _jit(_update)
-    _g = dict(_phi_q=_phi_q_c, _update=_update_c)
-    # The compiled functions call each other: rebuild them with compiled globals.
     import types
 
     def _rebind(fn, glb):
+        """``fn`` with its helpers replaced by their compiled builds (numba resolves globals at compile time)."""
         return types.FunctionType(fn.__code__, {**fn.__globals__, **glb}, fn.__name__, fn.__defaults__)
 
+    _g = {name: _jit(globals()[name]) for name in ("_phi", "_predict", "_phi_x", "_update", "_step_inputs",
+                                                          "_rts_step")}
     _forward_c = _jit(_rebind(_forward, _g))
     _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
     HAVE_NUMBA = True
@@ -378,10 +526,13 @@ def run_filter(
     prm = np.array([noise.gyro_noise**2, noise.accel_noise**2, noise.gyro_bias_walk**2,
                     noise.accel_bias_walk**2, float(zupt_sigma) ** 2])
     fn = _smooth_c if compiled else _smooth
+    # One block (a single forward pass) while the filtered covariances fit in ~200 MB; beyond,
+    # checkpoints every 4096 samples and a second forward pass keep the memory O(N).
+    block = n if n <= _ONE_BLOCK_MAX else _BLOCK
     fn(np.ascontiguousarray(time, dtype=float), np.ascontiguousarray(dcm, dtype=float),
        np.ascontiguousarray(specific_force_inertial, dtype=float), np.ascontiguousarray(velocity_nominal, dtype=float),
        np.ascontiguousarray(stance, dtype=np.bool_), np.asarray(x0, dtype=float).copy(),
-       np.ascontiguousarray(p0, dtype=float), prm, bool(smooth), out_x, out_pth, out_pv, out_pp)
+       np.ascontiguousarray(p0, dtype=float), prm, bool(smooth), int(block), out_x, out_pth, out_pv, out_pp)
     return FilterResult(out_x, out_pth, out_pv, out_pp)
 
 
@@ -411,9 +562,9 @@ def reconstruct_zupt(
     noise: Mapping[str, Any] | NoiseModel | None = None,
     stance: np.ndarray | None = None,
     stance_options: Mapping[str, float] | None = None,
-    zupt_sigma: float = 0.01,
+    zupt_sigma: float = 0.003,
     smooth: bool = True,
-    iterations: int = 2,
+    iterations: int | None = None,
     tilt_sigma_rad: float | None = None,
     heading_sigma_rad: float = 1e-4,
     gyro_bias: Any = "auto",
@@ -438,9 +589,11 @@ def reconstruct_zupt(
         σ of the zero-velocity pseudo-measurement (how still a foot in stance is).
     smooth : bool
         RTS smoother (default) or the forward filter only.
-    iterations : int
+    iterations : int, optional
         Nominal/filter passes (≥ 1); the second re-linearises about the corrected
-        initial attitude and biases.
+        initial attitude and biases.  Default: 1 when the gyro bias of a rest was
+        removed (the nominal attitude then drifts by mrad only; a second pass changed
+        the walk scenario's result by < 0.1 mm), else 2.
     tilt_sigma_rad, heading_sigma_rad : float, rad
         Prior σ of the initial attitude about the horizontal axes and about
         vertical.  Tilt default: ``accel_bias / g`` when levelled from rest, else 1e-3.
@@ -478,7 +631,7 @@ def reconstruct_zupt(
     if "start" in engine_options and engine_options["start"] is not None:
         raise InputError("aid='zupt' integrates the whole trial: slice it (trial.slice) instead of start=")
     engine_options.pop("start", None)
-    if int(iterations) < 1:
+    if iterations is not None and int(iterations) < 1:
         raise InputError(f"iterations must be ≥ 1, got {iterations}")
     if not (float(zupt_sigma) > 0.0):
         raise InputError(f"zupt_sigma must be > 0 m/s, got {zupt_sigma}")
@@ -508,6 +661,8 @@ def reconstruct_zupt(
         gyro_bias = "rest" if has_rest else None
     if level_from_rest == "auto":
         level_from_rest = has_rest
+    if iterations is None:
+        iterations = 1 if isinstance(gyro_bias, str) and gyro_bias == "rest" else 2
     # Noise: the rest's Allan deviation (or the consumer default), overridden by given keys.
     base = CONSUMER
     if has_rest and trial.gyro is not None:
