@@ -1,0 +1,181 @@
+"""ZUPT-aided reconstruction: stance detector, Kalman filter / RTS smoother closed forms, the walk goals."""
+
+import math
+
+import numpy as np
+import pytest
+
+import strapdown as sd
+from strapdown import quaternion as Q
+from strapdown import zupt
+from strapdown.noise import NoiseModel
+
+CONSUMER_WALK = dict(gyro_noise_density=5e-4, accel_noise_density=2e-3, gyro_bias=(3e-3, -2e-3, 4e-3),
+                     accel_bias=(0.03, -0.02, 0.04), seed=0)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    sc = sd.scenarios.get("walk", **CONSUMER_WALK)
+    return sc, sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+
+
+def test_walk_goals_stride_length_and_final_position(walk):
+    sc, rec = walk
+    tr = sc.truth
+    tab = sd.gait.strides(rec)
+    assert len(tab) == 20
+    ref = sd.gait.strides_from_positions(tr.time, tr.position, np.r_[tab.start, tab.end[-1]])
+    np.testing.assert_allclose(ref.length_m, 1.4, atol=1e-12)  # the mid-stance samples are in true stance
+    mae = np.abs(tab.length_m - ref.length_m).mean()
+    assert mae <= 0.01, mae
+    distance = 20 * 1.4
+    final = np.linalg.norm(rec.position[-1] - tr.position[-1])
+    assert final <= 0.01 * distance, final
+    unaided = np.linalg.norm(rec.nominal.position[-1] - tr.position[-1])
+    assert unaided > 5.0, unaided  # the same trial without ZUPTs ends metres off
+    # In stance the corrected velocity is pinned near zero (the unaided one is not).
+    st = rec.stance
+    assert np.abs(rec.velocity[st]).max() < 0.05 < np.abs(rec.nominal.velocity[st]).max()
+
+
+def test_result_fields_shapes_and_attitude(walk):
+    sc, rec = walk
+    n = sc.trial.n
+    assert rec.stance.shape == (n,) and rec.stance.dtype == bool
+    assert rec.sigma_attitude.shape == (n,) and rec.sigma_position.shape == (n, 3)
+    assert rec.covariance_position.shape == (n, 3, 3)
+    np.testing.assert_allclose(rec.quaternion_norm, 1.0, atol=1e-12)
+    np.testing.assert_allclose(rec.dcm, Q.to_dcm(rec.quaternion), atol=1e-15)
+    att = Q.angle_between(rec.quaternion, sc.truth.quaternion)
+    assert att.max() < 0.05
+    # Tilt and horizontal accelerometer bias are confounded at rest (levelling leaves |b_a|/g ≈ 3e-3 rad):
+    # the smoother's own envelope must say so — the attitude error stays inside 3σ per axis.
+    phi = Q.log_rotvec(Q.multiply(sc.truth.quaternion, Q.conjugate(rec.quaternion)))
+    assert np.mean(np.abs(phi) <= 3 * rec.sigma_attitude_axes) > 0.99
+    assert np.mean(np.abs(sc.truth.position - rec.position) <= 3 * rec.sigma_position) > 0.99
+    np.testing.assert_allclose(rec.sigma_attitude ** 2, np.einsum("nii->n", rec.covariance_attitude), rtol=1e-12)
+    assert rec.settings["aid"] == "zupt"
+    assert rec.euler("ZYX").shape == (n, 3)
+
+
+def test_stance_detector_on_the_exact_walk():
+    sc = sd.scenarios.get("walk", strides=4)
+    st = zupt.detect_stance(sc.trial)
+    speed = np.linalg.norm(sc.truth.velocity, axis=1)
+    w = np.linalg.norm(sc.truth.angular_velocity_body, axis=1)
+    # Detected stance: the foot is (nearly) still — the flat-ended swing starts slowly.
+    assert speed[st].max() < 0.02 and w[st].max() < 0.3
+    # True stance more than a window away from any swing is always detected.
+    still = speed == 0
+    half = int(round(zupt.STANCE_WINDOW_S * 200 / 2)) + 1
+    core = still.copy()
+    for k in range(1, half + 1):
+        core[k:] &= still[:-k]
+        core[:-k] &= still[k:]
+    assert core.any() and st[core].all()
+    assert zupt.stance_intervals(st).shape[0] == 5  # initial rest + 4 stances
+
+
+def test_no_stance_is_a_one_line_error_with_the_statistic_range():
+    sc = sd.scenarios.get("coning")
+    with pytest.raises(sd.InputError, match=r"no stance phase found: stance statistic ranges [0-9.]+ … [0-9.]+"):
+        sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+
+
+def test_bad_options_are_errors():
+    sc = sd.scenarios.get("walk", strides=1)
+    with pytest.raises(sd.InputError, match="unknown aid 'zap'"):
+        sd.reconstruct(sc.trial, sc.initial, aid="zap")
+    with pytest.raises(sd.InputError, match=r"unknown option\(s\) \['zupt_sigma'\] without aid='zupt'"):
+        sd.reconstruct(sc.trial, sc.initial, zupt_sigma=0.01)
+    with pytest.raises(sd.InputError, match="zupt_sigma must be > 0"):
+        sd.reconstruct(sc.trial, sc.initial, aid="zupt", zupt_sigma=0.0)
+    with pytest.raises(sd.InputError, match="stance mask has no stance sample"):
+        sd.reconstruct(sc.trial, sc.initial, aid="zupt", stance=np.zeros(sc.trial.n, bool))
+
+
+def _flat(n, rate=100.0):
+    t = np.arange(n) / rate
+    return t, np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3))
+
+
+def test_single_zupt_update_matches_the_scalar_kalman_formula():
+    t, c, f = _flat(101)
+    st = np.zeros(101, bool)
+    st[-1] = True
+    q, r = 2e-3, 0.01
+    res = zupt.run_filter(t, c, f, np.full((101, 3), 0.5), st, np.zeros((15, 15)), np.zeros(15),
+                          NoiseModel(accel_noise=q), r, smooth=False)
+    prior = q * q * t[-1]  # velocity random walk over 1 s
+    np.testing.assert_allclose(res.var_velocity[-1], prior * r * r / (prior + r * r), rtol=1e-12)
+    # The state moves towards −v_nom by the Kalman gain k = P/(P + R).
+    np.testing.assert_allclose(res.x[-1, 3:6], -0.5 * prior / (prior + r * r), rtol=1e-12)
+
+
+def test_rts_smoother_between_two_zupts_is_a_brownian_bridge():
+    n = 201
+    t, c, f = _flat(n)
+    st = np.zeros(n, bool)
+    st[[0, -1]] = True
+    q = 3e-3
+    model = NoiseModel(accel_noise=q, gyro_noise=1e-6, gyro_bias_walk=1e-9, accel_bias_walk=1e-12)
+    res = zupt.run_filter(t, c, f, np.zeros((n, 3)), st, np.zeros((15, 15)), np.zeros(15), model, 1e-7)
+    T = t[-1]
+    bridge = q * q * t * (T - t) / T
+    np.testing.assert_allclose(res.var_velocity[:, 0], bridge, rtol=1e-6, atol=1e-13)
+    fwd = zupt.run_filter(t, c, f, np.zeros((n, 3)), st, np.zeros((15, 15)), np.zeros(15), model, 1e-7, smooth=False)
+    np.testing.assert_allclose(fwd.var_velocity[1:-1, 0], q * q * t[1:-1], rtol=1e-6)  # filter: no bridge
+
+
+def test_compiled_and_python_recursions_agree_and_blocks_do_not_change_the_result(monkeypatch):
+    sc = sd.scenarios.get("walk", strides=1, rest_s=0.5, rate_hz=100.0, **CONSUMER_WALK)
+    trial = sc.trial.slice(0, 110)  # rest, swing and the start of stance: the Python loop is slow
+    nom = sd.reconstruct(trial, sc.initial)
+    c, fi = zupt._error_state_inputs(nom)
+    st = zupt.detect_stance(trial)
+    assert st[:40].all() and not st[60:90].any() and st[-5:].all()
+    p0 = zupt._prior(sd.noise.CONSUMER, 1e-3, 1e-4)
+    args = (nom.time, c, fi, nom.velocity, st, p0, np.zeros(15), sd.noise.CONSUMER, 0.003)
+    a = zupt.run_filter(*args)
+    b = zupt.run_filter(*args, compiled=False)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(a.cov_position, b.cov_position, rtol=1e-9, atol=1e-18)
+    assert zupt.HAVE_NUMBA
+    monkeypatch.setattr(zupt, "_ONE_BLOCK_MAX", 10)
+    monkeypatch.setattr(zupt, "_BLOCK", 37)  # checkpointed: blocks of 37 samples, recomputed backwards
+    cpt = zupt.run_filter(*args)
+    np.testing.assert_allclose(cpt.x, a.x, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(cpt.cov_attitude, a.cov_attitude, rtol=1e-12, atol=1e-20)
+
+
+def test_warnings_envelope_exceeded_and_three_sigma(walk):
+    sc, rec = walk
+    assert zupt.warnings_for(rec, sc.truth) == []
+    lines = zupt.warnings_for(rec, sc.truth, scale_m=0.05)
+    assert len(lines) == 1 and "position is not meaningful beyond t = " in lines[0]
+    # A reference 1 m off leaves the 3-σ envelope at once.
+    class Ref:
+        position = sc.truth.position + 1.0
+    lines = zupt.warnings_for(rec, Ref)
+    assert lines[0].startswith("warning    position leaves its 3-sigma envelope at t = 0.000 s")
+
+
+def test_ellipsoid_axes_reconstruct_the_covariance(walk):
+    _, rec = walk
+    r, a = zupt.ellipsoid_axes(rec.covariance_position[::100], n_sigma=3.0)
+    back = np.einsum("nij,nj,nkj->nik", a, (r / 3.0) ** 2, a)
+    np.testing.assert_allclose(back, rec.covariance_position[::100], atol=1e-15)
+    np.testing.assert_allclose(np.linalg.det(a), 1.0, atol=1e-12)
+
+
+def test_cli_reconstruct_with_aid_prints_the_envelope(capsys):
+    from strapdown.cli import main
+
+    assert main(["reconstruct", "walk", "--aid", "zupt"]) == 0
+    out = capsys.readouterr().out
+    assert "aid        zupt: 21 stance phases" in out
+    assert "1-sigma    final position" in out
+    assert main(["strides", "coning"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("strapdown strides: error: coning: no stance phase found") and "\n" not in err
