@@ -42,7 +42,7 @@ def test_bad_input_exits_2_with_a_message_naming_the_problem(tmp_path, capsys):
 
 def test_unknown_input_lists_the_scenarios(capsys):
     assert main(["reconstruct", "no_such_thing"]) == 2
-    assert "not a scenario name (scenarios: coning, sculling, tumble, sled)" in capsys.readouterr().err
+    assert "not a scenario name (scenarios: coning, sculling, tumble, sled" in capsys.readouterr().err  # + appended ones
 
 
 def test_console_script_is_installed():
