@@ -179,3 +179,15 @@ def test_cli_reconstruct_with_aid_prints_the_envelope(capsys):
     assert main(["strides", "coning"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("strapdown strides: error: coning: no stance phase found") and "\n" not in err
+
+
+def test_stance_statistic_closed_form():
+    n, g = 50, 9.80665
+    t = np.arange(n) / 100.0
+    w = np.tile([0.0, 0.0, 0.3], (n, 1))  # spinning about the vertical: f stays (0, 0, g)
+    tr = sd.Trial(t, np.tile([0.0, 0.0, g], (n, 1)), gyro=w)
+    np.testing.assert_allclose(zupt.stance_statistic(tr), 0.09 / 0.36, rtol=1e-11)  # cumsum rounding
+    a = 0.8  # constant horizontal specific force: |f| − g along the mean direction
+    tr = sd.Trial(t, np.tile([a, 0.0, g], (n, 1)), gyro=np.zeros((n, 3)))
+    dev = (math.hypot(a, g) - g) ** 2
+    np.testing.assert_allclose(zupt.stance_statistic(tr, accel_threshold_m_s2=0.5), dev / 0.25, rtol=1e-9)
