@@ -191,3 +191,45 @@ def test_stance_statistic_closed_form():
     tr = sd.Trial(t, np.tile([a, 0.0, g], (n, 1)), gyro=np.zeros((n, 3)))
     dev = (math.hypot(a, g) - g) ** 2
     np.testing.assert_allclose(zupt.stance_statistic(tr, accel_threshold_m_s2=0.5), dev / 0.25, rtol=1e-9)
+
+
+def _gaitmap_foot(folder, foot):
+    """The gaitmap sample's IMU (two header rows, gyro deg/s), heel marker (mm, 100 Hz) and strides of one foot."""
+    with open(folder / "imu_sample.csv") as fh:
+        sensors = fh.readline().strip().split(",")
+        axes = fh.readline().strip().split(",")
+    cols = {(s, a): i for i, (s, a) in enumerate(zip(sensors, axes))}
+    imu = np.loadtxt(folder / "imu_sample.csv", delimiter=",", skiprows=2)
+    sensor = f"{foot}_sensor"
+    acc = imu[:, [cols[(sensor, f"acc_{c}")] for c in "xyz"]]
+    gyr = np.radians(imu[:, [cols[(sensor, f"gyr_{c}")] for c in "xyz"]])
+    with open(folder / "mocap_sample.csv") as fh:
+        markers = fh.readline().strip().split(",")
+        maxes = fh.readline().strip().split(",")
+    mcols = {(m, a): i for i, (m, a) in enumerate(zip(markers, maxes))}
+    mocap = np.loadtxt(folder / "mocap_sample.csv", delimiter=",", skiprows=2)
+    heel = mocap[:, [mcols[(foot[0].upper() + "_FCC", c)] for c in "xyz"]] / 1000.0
+    ev = np.genfromtxt(folder / "stride_events_sample.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    ev = ev[ev["foot"] == foot]
+    return acc, gyr, heel, ev["start"].astype(int), ev["end"].astype(int)
+
+
+@pytest.mark.shared_data
+@pytest.mark.parametrize("foot", ["left", "right"])
+def test_gaitmap_sample_stride_lengths_against_the_mocap_heel(shared_data, foot):
+    acc, gyr, heel, s, e = _gaitmap_foot(shared_data / "gaitmap", foot)
+    t = np.arange(acc.shape[0]) / 204.8
+    f0 = acc[:8].mean(0) / np.linalg.norm(acc[:8].mean(0))  # level start (yaw is arbitrary)
+    ax = np.cross(f0, [0.0, 0.0, 1.0])
+    q0 = Q.axis_angle(ax / np.linalg.norm(ax), np.arccos(f0[2]))
+    rec = sd.reconstruct(sd.Trial(t, acc, gyro=gyr), sd.InitialState(orientation=q0), aid="zupt")
+    tm = np.arange(heel.shape[0]) / 100.0
+    at = lambda k: np.stack([np.interp(k / 204.8, tm, heel[:, i]) for i in range(2)], 1)  # noqa: E731
+    ref = np.linalg.norm(at(e) - at(s), axis=1)
+    est = np.linalg.norm(rec.position[e, :2] - rec.position[s, :2], axis=1)
+    err = np.abs(est - ref)
+    # Straight strides (the 180° turn excluded: |ref| < 1 m) — gaitmap-bench reports 4.5–6.1 cm MAE for RtsKalman.
+    straight = ref > 1.0
+    assert err[straight].mean() < 0.05, err[straight].mean()
+    assert np.median(err) < 0.06
+    assert rec.stance[s].mean() > 0.8  # most of the file's mid-stance events fall in detected stance (not all near the turn)
