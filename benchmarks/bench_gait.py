@@ -15,7 +15,8 @@ gaitmap 2.6 pins numpy < 2.1 and pandas < 2.4, so it lives in its own environmen
     venv-gaitmap/bin/python benchmarks/bench_gait.py --repeats 5
 
 Without gaitmap installed only strapdown's table is printed.  ``--numba`` also times
-strapdown's filter recursion in pure Python against the numba build.
+strapdown's filter recursion in pure Python against the numba build, ``--million`` a
+1,000,000-sample ZUPT reconstruction of the walk scenario.
 """
 
 from __future__ import annotations
@@ -115,8 +116,8 @@ def table(name: str, rows: list[tuple]) -> str:
     return "\n".join(lines)
 
 
-def bench_numba(feet, repeats: int) -> None:
-    """The filter recursion alone, numba vs the same code in Python, on the left foot."""
+def bench_numba(feet, repeats: int, python_samples: int = 1500) -> None:
+    """The filter recursion alone, numba vs the same code in Python (on a prefix), left foot."""
     from strapdown import zupt
 
     foot = feet["left"]
@@ -126,20 +127,61 @@ def bench_numba(feet, repeats: int) -> None:
     c, fi = zupt._error_state_inputs(rec)
     st = zupt.detect_stance(trial)
     p0 = zupt._prior(sd.noise.CONSUMER, 1e-3, 1e-4)
-    args = (rec.time, c, fi, rec.velocity, st, p0, np.zeros(15), sd.noise.CONSUMER, 0.01)
-    res = {}
-    for compiled in (True, False):
-        zupt.run_filter(*args, compiled=compiled)
-        ts = []
-        for _ in range(repeats if compiled else 1):
-            t0 = time.perf_counter()
-            zupt.run_filter(*args, compiled=compiled)
-            ts.append(time.perf_counter() - t0)
-        res[compiled] = statistics.median(ts)
+
+    def args(m):
+        return (rec.time[:m], c[:m], fi[:m], rec.velocity[:m], st[:m], p0, np.zeros(15), sd.noise.CONSUMER, 0.003)
+
     n = rec.n
-    print(f"\nfilter + RTS smoother on {n} samples: numba {res[True]:.3f} s ({1e6 * res[True] / n:.1f} µs/sample), "
-          f"Python {res[False]:.2f} s ({1e6 * res[False] / n:.0f} µs/sample): numba ×{res[False] / res[True]:.0f}; "
-          f"1M samples ≈ {res[True] / n * 1e6:.1f} s compiled")
+    zupt.run_filter(*args(n))
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        zupt.run_filter(*args(n))
+        ts.append(time.perf_counter() - t0)
+    tc = statistics.median(ts) / n
+    t0 = time.perf_counter()
+    zupt.run_filter(*args(python_samples), compiled=False)
+    tp = (time.perf_counter() - t0) / python_samples
+    print(f"\nfilter + RTS smoother: numba {1e6 * tc:.1f} µs/sample (median of {repeats}, {n} samples), "
+          f"Python {1e6 * tp:.0f} µs/sample ({python_samples} samples): numba ×{tp / tc:.0f}; "
+          f"1M samples: {tc * 1e6:.1f} s compiled, ≈ {tp * 1e6 / 3600:.1f} h in Python")
+
+
+def bench_million(rate_hz: float = 1000.0) -> None:
+    """sd.reconstruct(aid="zupt") on a 1,000,000-sample walk: total time, filter share, peak memory."""
+    import resource
+
+    from strapdown import zupt
+
+    strides = int((1_000_000 / rate_hz - 3.0) / 1.15)
+    sc = sd.scenarios.get("walk", rate_hz=rate_hz, strides=strides, gyro_noise_density=5e-4,
+                          accel_noise_density=2e-3, gyro_bias=(3e-3, -2e-3, 4e-3), seed=0)
+    n = sc.trial.n
+    sd.reconstruct(sc.trial.slice(0, 20000), sc.initial, aid="zupt")  # compile / warm up
+    tf = {}
+    orig = zupt.run_filter
+
+    def timed_filter(*a, **k):
+        t0 = time.perf_counter()
+        r = orig(*a, **k)
+        tf["filter"] = tf.get("filter", 0.0) + time.perf_counter() - t0
+        return r
+
+    zupt.run_filter = timed_filter
+    try:
+        t0 = time.perf_counter()
+        rec = sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+        total = time.perf_counter() - t0
+    finally:
+        zupt.run_filter = orig
+    t1 = time.perf_counter()
+    sd.reconstruct(sc.trial, sc.initial)
+    engine = time.perf_counter() - t1
+    err = np.linalg.norm(rec.position[-1] - sc.truth.position[-1])
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"\n1M-sample walk ({n} samples, {rate_hz:g} Hz, {strides} strides): ZUPT reconstruction {total:.1f} s "
+          f"(filter + smoother {tf.get('filter', 0):.1f} s, unaided engine alone {engine:.2f} s); "
+          f"final error {err:.2f} m of {strides * 1.4:.0f} m; peak RSS {peak:.0f} MiB")
 
 
 def main(argv=None) -> int:
@@ -147,6 +189,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=DATA)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--numba", action="store_true", help="also time the recursion in Python vs numba")
+    ap.add_argument("--million", action="store_true", help="also time a 1,000,000-sample ZUPT reconstruction")
     args = ap.parse_args(argv)
     feet = load(args.data)
     try:
@@ -189,6 +232,8 @@ def main(argv=None) -> int:
               f"({'met' if ts < tg else 'MISSED'}; goal: faster)")
     if args.numba:
         bench_numba(feet, args.repeats)
+    if args.million:
+        bench_million()
     return 0
 
 
