@@ -250,10 +250,11 @@ def _phi_x(phi, x, out):
         out[i] = s
 
 
-def _update(x, p, vnom, r, k, hp):
+def _update(x, p, vnom, r, k, hp, sinv, y):
     """ZUPT measurement update in place: z = −v_nom, H = [0 I 0 0 0]; P ← P − K H P (symmetrised).
 
-    ``k`` (15×3) and ``hp`` (3×15) are work arrays.
+    Writes the gain ``k`` (15×3), ``S⁻¹`` (3×3) and the innovation ``y`` (3,), which the
+    smoother needs; ``hp`` (3×15) is a work array.
     """
     a, b, c = p[3, 3] + r, p[3, 4], p[3, 5]
     d, e, f = p[4, 3], p[4, 4] + r, p[4, 5]
@@ -268,7 +269,11 @@ def _update(x, p, vnom, r, k, hp):
         k[m, 0] = (p3 * c00 + p4 * c10 + p5 * c20) * inv
         k[m, 1] = (p3 * c01 + p4 * c11 + p5 * c21) * inv
         k[m, 2] = (p3 * c02 + p4 * c12 + p5 * c22) * inv
+    sinv[0, 0], sinv[0, 1], sinv[0, 2] = c00 * inv, c01 * inv, c02 * inv
+    sinv[1, 0], sinv[1, 1], sinv[1, 2] = c10 * inv, c11 * inv, c12 * inv
+    sinv[2, 0], sinv[2, 1], sinv[2, 2] = c20 * inv, c21 * inv, c22 * inv
     y0, y1, y2 = -vnom[0] - x[3], -vnom[1] - x[4], -vnom[2] - x[5]
+    y[0], y[1], y[2] = y0, y1, y2
     for m in range(15):
         x[m] += k[m, 0] * y0 + k[m, 1] * y1 + k[m, 2] * y2
     for j in range(15):
@@ -289,10 +294,11 @@ def _step_inputs(t, c, fi, k, cm, fm):
     return t[k + 1] - t[k]
 
 
-def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, store):
+def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, ks, ss, ys, store):
     """Filter samples k0 … k1−1 from the prior (x, p) at k0; x, p become the prior at k1.
 
-    With ``store``, x_{k|k}, P_{k|k} go to xs[k − k0], ps[k − k0].
+    With ``store``, x_{k|k}, P_{k|k} go to xs[k − k0], ps[k − k0], and at stance samples
+    the gain, S⁻¹ and innovation to ks, ss, ys.
     """
     n = t.shape[0]
     phi = np.empty((15, 15))
@@ -303,9 +309,15 @@ def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, store):
     fm = np.empty(3)
     kg = np.empty((15, 3))
     hp = np.empty((3, 15))
+    sinv = np.empty((3, 3))
+    y = np.empty(3)
     for k in range(k0, k1):
         if stance[k]:
-            _update(x, p, vnom[k], prm[4], kg, hp)
+            _update(x, p, vnom[k], prm[4], kg, hp, sinv, y)
+            if store:
+                ks[k - k0] = kg
+                ss[k - k0] = sinv
+                ys[k - k0] = y
         if store:
             xs[k - k0] = x
             ps[k - k0] = p
@@ -318,57 +330,95 @@ def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, store):
             p[:, :] = pn
 
 
-def _rts_step(pp, phipf, xf, pf, xp, xn, pn, lw, gm, tmp, xk, pk):
-    """One RTS step: G = P_f Φᵀ P_p⁻¹ (Cholesky of P_p), x_s = x_f + G (x_s⁺ − x_p),
-    P_s = P_f + G (P_s⁺ − P_p) Gᵀ.  ``phipf`` = Φ P_f; lw, gm, tmp are work arrays."""
-    m = 15
-    for i in range(m):  # P_p = L Lᵀ
-        for j in range(i + 1):
-            s = pp[i, j]
-            for q in range(j):
-                s -= lw[i, q] * lw[j, q]
-            if i == j:
-                lw[i, i] = math.sqrt(s) if s > 0.0 else 1e-300
-            else:
-                lw[i, j] = s / lw[j, j]
-    # X = P_p⁻¹ (Φ P_f) column by column; G = Xᵀ
-    for col in range(m):
-        for i in range(m):  # L y = b
-            s = phipf[i, col]
-            for q in range(i):
-                s -= lw[i, q] * tmp[q, col]
-            tmp[i, col] = s / lw[i, i]
-        for i in range(m - 1, -1, -1):  # Lᵀ x = y
-            s = tmp[i, col]
-            for q in range(i + 1, m):
-                s -= lw[q, i] * gm[col, q]
-            gm[col, i] = s / lw[i, i]
-    for i in range(m):
-        s = xf[i]
-        for q in range(m):
-            s += gm[i, q] * (xn[q] - xp[q])
-        xk[i] = s
-    for i in range(m):  # tmp = G (P_s⁺ − P_p)
-        for j in range(m):
+def _nz_columns():
+    """Column sparsity of Φ: rows with a nonzero in each column (−1 pads)."""
+    nzc = -np.ones((15, 15), dtype=np.int64)
+    for j in range(15):
+        rows = [i for i in range(15) if j in _NZ[i]]
+        nzc[j, : len(rows)] = rows
+    return nzc
+
+
+_NZC = _nz_columns()
+
+
+def _adjoint_back(phi, lam, big, tmp, lam_out, big_out):
+    """``lam_out = Φᵀ λ``, ``big_out = Φᵀ Λ Φ`` (symmetric), using Φ's column sparsity."""
+    for j in range(15):
+        s = 0.0
+        for m in range(15):
+            r = _NZC[j, m]
+            if r < 0:
+                break
+            s += phi[r, j] * lam[r]
+        lam_out[j] = s
+    for i in range(15):  # tmp = Λ Φ
+        for j in range(15):
             s = 0.0
-            for q in range(m):
-                s += gm[i, q] * (pn[q, j] - pp[q, j])
+            for m in range(15):
+                r = _NZC[j, m]
+                if r < 0:
+                    break
+                s += big[i, r] * phi[r, j]
             tmp[i, j] = s
-    for i in range(m):  # P_s = P_f + tmp Gᵀ (symmetric)
+    for i in range(15):  # Φᵀ tmp
         for j in range(i + 1):
             s = 0.0
-            for q in range(m):
-                s += tmp[i, q] * gm[j, q]
-            v = pf[i, j] + s
-            pk[i, j] = v
-            pk[j, i] = v
+            for m in range(15):
+                r = _NZC[i, m]
+                if r < 0:
+                    break
+                s += phi[r, i] * tmp[r, j]
+            big_out[i, j] = s
+            big_out[j, i] = s
+
+
+def _adjoint_measurement(lam, big, kg, sinv, y, tmp, kl):
+    """Through a ZUPT update (C = I − K H, H = [0 I 0 0 0]), in place:
+    ``λ ← Cᵀ λ − Hᵀ S⁻¹ y``, ``Λ ← Cᵀ Λ C + Hᵀ S⁻¹ H``."""
+    for j in range(3):  # Kᵀ λ
+        s = 0.0
+        for m in range(15):
+            s += kg[m, j] * lam[m]
+        kl[j] = s
+    for j in range(3):
+        lam[3 + j] -= kl[j] + sinv[j, 0] * y[0] + sinv[j, 1] * y[1] + sinv[j, 2] * y[2]
+    for i in range(15):  # tmp = Λ C: columns 3..5 lose Λ K
+        for j in range(15):
+            tmp[i, j] = big[i, j]
+        for j in range(3):
+            s = 0.0
+            for m in range(15):
+                s += big[i, m] * kg[m, j]
+            tmp[i, 3 + j] -= s
+    for i in range(15):
+        for j in range(15):
+            big[i, j] = tmp[i, j]
+    for j in range(3):  # Λ = Cᵀ tmp: rows 3..5 lose Kᵀ tmp
+        for col in range(15):
+            s = 0.0
+            for m in range(15):
+                s += kg[m, j] * tmp[m, col]
+            big[3 + j, col] -= s
+    for i in range(15):  # symmetrise, then + Hᵀ S⁻¹ H
+        for j in range(i):
+            v = 0.5 * (big[i, j] + big[j, i])
+            big[i, j] = v
+            big[j, i] = v
+    for i in range(3):
+        for j in range(3):
+            big[3 + i, 3 + j] += sinv[i, j]
 
 
 def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, out_pv, out_pp):
-    """Forward filter with checkpoints, then (``smooth``) the RTS pass block by block, last block first.
+    """Forward filter with checkpoints, then (``smooth``) the smoother backwards, block by block.
 
-    Writes the smoothed (or filtered) error state (N, 15), attitude and position
-    covariances (N, 3, 3) and the velocity variances (N, 3).
+    The smoother is the modified Bryson–Frazier form of Rauch–Tung–Striebel (same result,
+    no matrix inverse): with the adjoint (λ, Λ) after the update at k,
+    ``x_s = x_{k|k} − P_{k|k} λ``, ``P_s = P_{k|k} − P_{k|k} Λ P_{k|k}``; through an update
+    ``λ ← (I − KH)ᵀ λ − Hᵀ S⁻¹ y``, ``Λ ← (I − KH)ᵀ Λ (I − KH) + Hᵀ S⁻¹ H``; back one step
+    ``λ ← Φᵀ λ``, ``Λ ← Φᵀ Λ Φ`` (Bierman 1977).  Writes the smoothed (or filtered)
+    error state (N, 15), attitude and position covariances (N, 3, 3), velocity variances (N, 3).
     """
     n = t.shape[0]
     nb = (n + block - 1) // block
@@ -381,58 +431,76 @@ def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, 
     p = p0.copy()
     xs = np.empty((block, 15))
     ps = np.empty((block, 15, 15))
+    ks = np.empty((block, 15, 3))
+    ss = np.empty((block, 3, 3))
+    ys = np.empty((block, 3))
     for b in range(nb - 1):  # checkpoints: the prior at the start of every block
         cx[b] = x
         cp[b] = p
-        _forward(t, c, fi, vnom, stance, b * block, (b + 1) * block, x, p, prm, qdiag, xs, ps, False)
+        _forward(t, c, fi, vnom, stance, b * block, (b + 1) * block, x, p, prm, qdiag, xs, ps, ks, ss, ys, False)
     cx[nb - 1] = x
     cp[nb - 1] = p
     phi = np.empty((15, 15))
     tmp = np.empty((15, 15))
-    pp = np.empty((15, 15))
-    xp = np.empty(15)
     cm = np.empty((3, 3))
     fm = np.empty(3)
-    xn = np.zeros(15)  # smoothed state at k + 1
-    pn = np.zeros((15, 15))
-    xk = np.empty(15)
-    pk = np.empty((15, 15))
-    lw = np.empty((15, 15))
-    gm = np.empty((15, 15))
-    tmp2 = np.empty((15, 15))
+    lam = np.zeros(15)
+    big = np.zeros((15, 15))
+    lam2 = np.empty(15)
+    big2 = np.empty((15, 15))
+    kl = np.empty(3)
+    m9 = np.empty((15, 9))
     for b in range(nb - 1, -1, -1):
         k0, k1 = b * block, min((b + 1) * block, n)
         x = cx[b].copy()
         p = cp[b].copy()
-        _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, True)
+        _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, ks, ss, ys, True)
         for k in range(k1 - 1, k0 - 1, -1):
             xf = xs[k - k0]
             pf = ps[k - k0]
-            if k == n - 1 or not smooth:
-                xk[:] = xf
-                pk[:, :] = pf
-            else:
-                h = _step_inputs(t, c, fi, k, cm, fm)
-                _phi(h, cm, fm, phi)
-                _predict(phi, pf, qdiag, h, tmp, pp)
-                _phi_x(phi, xf, xp)
-                for i in range(15):  # tmp = Φ P_f
-                    for j in range(15):
-                        s = 0.0
-                        for m in range(11):
-                            kk = _NZ[i, m]
-                            if kk < 0:
-                                break
-                            s += phi[i, kk] * pf[kk, j]
-                        tmp[i, j] = s
-                _rts_step(pp, tmp, xf, pf, xp, xn, pn, lw, gm, tmp2, xk, pk)
-            out_x[k] = xk
-            out_pth[k] = pk[0:3, 0:3]
-            out_pp[k] = pk[6:9, 6:9]
-            for i in range(3):
-                out_pv[k, i] = pk[3 + i, 3 + i]
-            xn[:] = xk
-            pn[:, :] = pk
+            if not smooth:
+                for i in range(15):
+                    out_x[k, i] = xf[i]
+                for i in range(3):
+                    for j in range(3):
+                        out_pth[k, i, j] = pf[i, j]
+                        out_pp[k, i, j] = pf[6 + i, 6 + j]
+                    out_pv[k, i] = pf[3 + i, 3 + i]
+                continue
+            for i in range(15):  # x_s = x_f − P_f λ
+                s = xf[i]
+                for m in range(15):
+                    s -= pf[i, m] * lam[m]
+                out_x[k, i] = s
+            for i in range(15):  # m9 = Λ P_f[:, 0:9]
+                for j in range(9):
+                    s = 0.0
+                    for m in range(15):
+                        s += big[i, m] * pf[m, j]
+                    m9[i, j] = s
+            for i in range(9):  # P_s[0:9, 0:9] = P_f − P_f Λ P_f (the blocks kept)
+                for j in range(9):
+                    if (i < 3 and j < 3) or (i >= 6 and j >= 6) or (i == j):
+                        s = pf[i, j]
+                        for m in range(15):
+                            s -= pf[i, m] * m9[m, j]
+                        if i < 3:
+                            out_pth[k, i, j] = s
+                        elif i >= 6:
+                            out_pp[k, i - 6, j - 6] = s
+                        else:
+                            out_pv[k, i - 3] = s
+            if k == 0:
+                break
+            if stance[k]:
+                _adjoint_measurement(lam, big, ks[k - k0], ss[k - k0], ys[k - k0], tmp, kl)
+            h = _step_inputs(t, c, fi, k - 1, cm, fm)
+            _phi(h, cm, fm, phi)
+            _adjoint_back(phi, lam, big, tmp, lam2, big2)
+            for i in range(15):
+                lam[i] = lam2[i]
+                for j in range(15):
+                    big[i, j] = big2[i, j]
 
 
 try:  # numba: the recursion above compiled (bench_gait.py --numba measures the gain)
@@ -446,7 +514,7 @@ try:  # numba: the recursion above compiled (bench_gait.py --numba measures the 
         return types.FunctionType(fn.__code__, {**fn.__globals__, **glb}, fn.__name__, fn.__defaults__)
 
     _g = {name: _jit(globals()[name]) for name in ("_phi", "_predict", "_phi_x", "_update", "_step_inputs",
-                                                          "_rts_step")}
+                                                          "_adjoint_back", "_adjoint_measurement")}
     _forward_c = _jit(_rebind(_forward, _g))
     _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
     HAVE_NUMBA = True
