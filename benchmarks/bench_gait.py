@@ -95,17 +95,6 @@ def run_gaitmap(foot: dict):
     return kf.position_.to_numpy()[:-1]
 
 
-def timed(fn, foot, repeats):
-    fn(foot)  # warm-up: numba compilation, caches
-    ts = []
-    out = None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn(foot)
-        ts.append(time.perf_counter() - t0)
-    return out, statistics.median(ts), min(ts)
-
-
 def table(name: str, rows: list[tuple]) -> str:
     lines = [f"\n{name}", f"| foot | stride | start | end | mocap (m) | estimate (m) | error (cm) |",
              "|---|---:|---:|---:|---:|---:|---:|"]
@@ -201,14 +190,23 @@ def main(argv=None) -> int:
         print("gaitmap not installed in this environment: strapdown only (see the module docstring)")
     results = {"strapdown": [], "gaitmap": []}
     times = {"strapdown": [], "gaitmap": []}
+    ratios = []
     for name, foot in feet.items():
         s, e = foot["strides"][:, 0], foot["strides"][:, 1]
         ref = horiz(heel_at(foot["heel"], s), heel_at(foot["heel"], e))
         methods = [("strapdown", run_strapdown)] + ([("gaitmap", run_gaitmap)] if have_gaitmap else [])
-        for mname, fn in methods:
-            pos, med, best = timed(fn, foot, args.repeats)
-            times[mname].append((med, best))
-            est = horiz(pos[s], pos[e])
+        pos = {m: fn(foot) for m, fn in methods}  # warm-up (numba compilation, caches) and the result
+        for _ in range(args.repeats):  # interleaved, so that both see the same machine load
+            dt = {}
+            for mname, fn in methods:
+                t0 = time.perf_counter()
+                fn(foot)
+                dt[mname] = time.perf_counter() - t0
+                times[mname].append(dt[mname])
+            if have_gaitmap:
+                ratios.append(dt["gaitmap"] / dt["strapdown"])
+        for mname, _ in methods:
+            est = horiz(pos[mname][s], pos[mname][e])
             results[mname] += [(name, i, int(s[i]), int(e[i]), ref[i], est[i]) for i in range(len(s))]
     n = feet["left"]["acc"].shape[0]
     for mname in ("strapdown", "gaitmap"):
@@ -220,16 +218,15 @@ def main(argv=None) -> int:
     for mname in ("strapdown", "gaitmap"):
         if results[mname]:
             mae[mname] = 100 * np.mean([abs(r[5] - r[4]) for r in results[mname]])
-            med = np.mean([t[0] for t in times[mname]])
-            best = np.mean([t[1] for t in times[mname]])
-            print(f"| {mname} | {mae[mname]:.2f} | {med:.3f} | {best:.3f} | {n} |")
+            print(f"| {mname} | {mae[mname]:.2f} | {statistics.median(times[mname]):.3f} | "
+                  f"{min(times[mname]):.3f} | {n} |")
     if len(mae) == 2:
-        ts = np.mean([t[0] for t in times["strapdown"]])
-        tg = np.mean([t[0] for t in times["gaitmap"]])
+        r = statistics.median(ratios)
         print(f"\n- MAE strapdown {mae['strapdown']:.2f} cm vs gaitmap {mae['gaitmap']:.2f} cm: "
               f"{'met' if mae['strapdown'] <= mae['gaitmap'] else 'MISSED'} (goal: ≤ gaitmap's)")
-        print(f"- time strapdown {ts:.3f} s vs gaitmap {tg:.3f} s per foot: ×{tg / ts:.2f} "
-              f"({'met' if ts < tg else 'MISSED'}; goal: faster)")
+        print(f"- time, gaitmap / strapdown per interleaved repeat: median ×{r:.2f} "
+              f"(range ×{min(ratios):.2f}–×{max(ratios):.2f}, {len(ratios)} pairs): "
+              f"{'met' if r > 1 else 'MISSED'} (goal: strapdown faster)")
     if args.numba:
         bench_numba(feet, args.repeats)
     if args.million:

@@ -233,3 +233,21 @@ def test_gaitmap_sample_stride_lengths_against_the_mocap_heel(shared_data, foot)
     assert err[straight].mean() < 0.05, err[straight].mean()
     assert np.median(err) < 0.06
     assert rec.stance[s].mean() > 0.8  # most of the file's mid-stance events fall in detected stance (not all near the turn)
+
+
+def test_uncertainty_geometry_for_viewers(walk):
+    _, rec = walk
+    geo = zupt.uncertainty_geometry(rec, n_sigma=2.0, max_items=50)
+    k = geo["index"]
+    assert k[0] == 0 and k[-1] == rec.n - 1 and len(k) <= 50
+    # The quaternion turns the ellipsoid's own axes into the covariance's principal axes.
+    c = Q.to_dcm(geo["quaternions"])
+    back = np.einsum("nij,nj,nkj->nik", c, (geo["half_sizes"] / 2.0) ** 2, c)
+    np.testing.assert_allclose(back, rec.covariance_position[k], atol=1e-15)
+    np.testing.assert_allclose(geo["position_high"] - geo["position_low"], 4.0 * rec.sigma_position)
+    iv = zupt.stance_intervals(rec.stance)
+    np.testing.assert_array_equal(geo["stance"], rec.time[iv])
+    assert geo["stance"].shape == (21, 2)
+    plain = sd.reconstruct(sd.scenarios.get("walk", strides=1).trial)
+    with pytest.raises(sd.InputError, match="no envelope"):
+        zupt.uncertainty_geometry(plain)

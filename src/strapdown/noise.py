@@ -219,7 +219,7 @@ def allan_deviation(x: np.ndarray, rate_hz: float, taus: np.ndarray | None = Non
     --------
     >>> rng = np.random.default_rng(0)
     >>> tau, ad = allan_deviation(rng.normal(0, 0.01, 20000), 100.0)
-    >>> 0.0009 < ad[0] * np.sqrt(tau[0]) < 0.0011   # N = σ / √rate = 0.001
+    >>> bool(0.0009 < ad[0] * np.sqrt(tau[0]) < 0.0011)   # N = σ / √rate = 0.001
     True
     """
     import allantools

@@ -55,6 +55,7 @@ __all__ = [
     "warnings_for",
     "summary_lines",
     "ellipsoid_axes",
+    "uncertainty_geometry",
     "stance_intervals",
     "STANCE_WINDOW_S",
     "STANCE_GYRO_RAD_S",
@@ -107,8 +108,8 @@ def stance_statistic(
     --------
     >>> import strapdown as sd
     >>> sc = sd.scenarios.get("walk", strides=1)
-    >>> float(stance_statistic(sc.trial)[:100].max())   # still: exactly 0
-    0.0
+    >>> bool(stance_statistic(sc.trial)[:100].max() < 1e-9)   # still: 0 up to rounding
+    True
     """
     if trial.accel_kind != "specific_force":
         raise InputError(f"{trial.name or 'trial'}: the stance detector needs accel_kind='specific_force'")
@@ -965,3 +966,45 @@ def ellipsoid_axes(cov: np.ndarray, n_sigma: float = 1.0) -> tuple[np.ndarray, n
     w, v = np.linalg.eigh(np.asarray(cov, dtype=float))
     v = v * np.sign(np.linalg.det(v))[:, None, None]
     return n_sigma * np.sqrt(np.maximum(w, 0.0)), v
+
+
+def uncertainty_geometry(rec, n_sigma: float = 1.0, max_items: int = 200) -> dict[str, np.ndarray]:
+    """Viewer-free geometry of a reconstruction with envelopes: ellipsoids along the path, bands, stance.
+
+    Returns a dict (inertial axes, SI):
+
+    * ``index`` (M,) samples picked evenly (at most ``max_items``, always the last);
+    * ``centers`` (M, 3) m, ``half_sizes`` (M, 3) m and ``quaternions`` (M, 4) wxyz (scalar first,
+      body of the ellipsoid → inertial) of the n-σ position ellipsoids — for rerun ``Ellipsoids3D``
+      convert with :func:`strapdown.quaternion.to_xyzw`; viser takes wxyz;
+    * ``position_low``, ``position_high`` (N, 3) m: the n-σ band of each position axis;
+    * ``attitude_band`` (N,) rad: n·``sigma_attitude``;
+    * ``stance`` (K, 2) s: start and end time of each stance phase (empty without ``rec.stance``).
+
+    Examples
+    --------
+    >>> import strapdown as sd
+    >>> sc = sd.scenarios.get("walk", strides=2)
+    >>> geo = uncertainty_geometry(sd.reconstruct(sc.trial, sc.initial, aid="zupt"), max_items=10)
+    >>> geo["centers"].shape, geo["stance"].shape
+    ((10, 3), (3, 2))
+    """
+    cov = getattr(rec, "covariance_position", None)
+    if cov is None:
+        raise InputError("no envelope: reconstruct with aid='zupt' or noise={...} first")
+    n = rec.n
+    idx = np.unique(np.linspace(0, n - 1, max(2, min(max_items, n))).round().astype(int))
+    radii, axes = ellipsoid_axes(cov[idx], n_sigma)
+    sig = rec.sigma_position * n_sigma
+    st = getattr(rec, "stance", None)
+    iv = stance_intervals(st) if st is not None else np.zeros((0, 2), int)
+    return {
+        "index": idx,
+        "centers": rec.position[idx],
+        "half_sizes": radii,
+        "quaternions": quat.from_dcm(axes),
+        "position_low": rec.position - sig,
+        "position_high": rec.position + sig,
+        "attitude_band": n_sigma * rec.sigma_attitude,
+        "stance": rec.time[iv] if iv.size else np.zeros((0, 2)),
+    }
