@@ -114,3 +114,16 @@ def test_monte_carlo_one_sigma_envelope_holds_68_percent():
         frac = float(np.mean(v))
         print(f"{name}: {frac:.4f} inside 1-sigma")
         assert abs(frac - 0.6827) <= 0.05, (name, frac)
+
+
+def test_reconstruct_with_noise_attaches_the_propagated_envelope():
+    sc = sd.scenarios.get("tumble")
+    noise = {"gyro_noise": "0.01 deg/s/sqrt(Hz)", "accel_noise": "200 ug/sqrt(Hz)"}
+    rec = sd.reconstruct(sc.trial, sc.initial, noise=noise)
+    env = propagate(sd.reconstruct(sc.trial, sc.initial), noise)
+    np.testing.assert_array_equal(rec.sigma_position, env.sigma_position)
+    np.testing.assert_array_equal(rec.sigma_attitude, env.sigma_attitude)
+    assert rec.settings["noise"]["gyro_noise"] == pytest.approx(0.01 * DEG, rel=1e-15)
+    np.testing.assert_array_equal(rec.position, sd.reconstruct(sc.trial, sc.initial).position)  # unchanged
+    with pytest.raises(sd.InputError, match="is a unit of gyro bias"):
+        sd.reconstruct(sc.trial, sc.initial, noise={"gyro_noise": "1 deg/s"})
