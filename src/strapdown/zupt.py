@@ -2,8 +2,10 @@
 
 A foot is still for a moment in every step.  Detecting those *stance* samples
 and telling a Kalman filter "the velocity is zero here" bounds the velocity
-error, makes tilt and gyro bias observable, and — with a Rauch–Tung–Striebel
-smoother — pulls every swing onto the two still feet around it.
+error, makes tilt (up to the accelerometer bias) and the gyro bias about the
+horizontal axes observable, and — with a Rauch–Tung–Striebel smoother — pulls every
+swing onto the two still feet around it.  Heading is not observable from zero
+velocity: its error grows with the residual vertical gyro bias.
 
 Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
 ------------------------------------------------------
@@ -13,14 +15,14 @@ Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
    and roll/pitch levelled from it when the trial starts at rest.
 3. Error-state Kalman filter along the nominal, with the pseudo-measurement
    ``0 − v_nom = δv + ν`` (σ = ``zupt_sigma``) at every stance sample, then the RTS
-   smoother.  The error state is ``x = (φ, δv, δp, δb_g, δb_a)``::
+   smoother (computed in Bierman's modified Bryson–Frazier form: no inverse).  The error state is ``x = (φ, δv, δp, δb_g, δb_a)``::
 
        φ̇  = −C (δb_g + n_g)                       φ: inertial attitude error, C_true = (I + [φ]×) C
        δv̇ = −[C f]× φ − C (δb_a + n_a)            δv, δp: velocity, position error
        δṗ = δv,   δḃ_g = w_g,   δḃ_a = w_a         biases: random walks
 
-   ``Φ_k = I + A h + A²h²/2 + A³h³/6`` (exact here: A is nilpotent up to that
-   order except for the bias coupling), ``Q_k = ½(Φ Q Φᵀ + Q) h``.
+   ``Φ_k = I + A h + A²h²/2 + A³h³/6`` (= exp(A h) for A constant over the step:
+   A⁴ = 0), ``Q_k = ½(Φ Q Φᵀ + Q) h``; C and f are the means of the step's two samples.
 4. The smoothed error is added to the nominal (``q = exp(φ) ⊗ q_nom``); with
    ``iterations=2`` the constant parts (initial attitude, biases) are fed back into
    a second nominal and the filter runs again (a Gauss–Newton step), so the
@@ -28,9 +30,9 @@ Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
 
 The recursion is sequential; it runs compiled with numba when available
 (``benchmarks/bench_gait.py`` measures the gain) and in Python otherwise.  Memory
-stays O(N): up to 100,000 samples the filtered covariances are kept (1.8 kB per
+stays O(N): up to 100,000 samples the filtered covariances are kept (2.3 kB per
 sample); beyond, the forward pass keeps (x, P) every 4096 samples and the backward
-pass recomputes each block of filtered covariances from its checkpoint.
+pass recomputes each block from its checkpoint.
 """
 
 from __future__ import annotations
