@@ -495,7 +495,7 @@ def walk(
         ],
         1,
     )
-    params = dict(rate_hz=rate_hz, strides=strides, rest_s=rest_s, end_rest_s=end_rest_s, stance_s=stance_s,
+    params: dict[str, Any] = dict(rate_hz=rate_hz, strides=strides, rest_s=rest_s, end_rest_s=end_rest_s, stance_s=stance_s,
                   swing_s=swing_s, stride_length_m=stride_length_m, foot_height_m=foot_height_m,
                   lateral_m=lateral_m, pitch_deg=pitch_deg, roll_deg=roll_deg, yaw_deg=yaw_deg,
                   heading_deg=heading_deg, sensor_height_m=sensor_height_m)

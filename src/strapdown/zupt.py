@@ -522,7 +522,7 @@ try:  # numba: the recursion above compiled (bench_gait.py --numba measures the 
     _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - numba is a declared dependency
-    _smooth_c = _smooth
+    _smooth_c = _smooth  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 
@@ -743,7 +743,7 @@ def reconstruct_zupt(
         tilt_sigma_rad = max(model.accel_bias / gn, 1e-4) if level_from_rest else 1e-3
     p0 = _prior(model, float(tilt_sigma_rad), float(heading_sigma_rad))
 
-    rec0 = reconstruct(trial, initial, method, g, gyro_bias=gyro_bias, rest=window, level_from_rest=bool(level_from_rest),
+    rec0 = reconstruct(trial, initial, method, tuple(g), gyro_bias=gyro_bias, rest=window, level_from_rest=bool(level_from_rest),
                        **engine_options)
     base_trial, base_init = rec0.trial, rec0.initial  # bias-corrected, levelled
     nominal = rec0
@@ -761,7 +761,7 @@ def reconstruct_zupt(
         shift = shift + np.concatenate([dphi0, np.zeros(6), dbg, dba])
         q0 = quat.multiply(quat.exp_rotvec(dphi0), np.asarray(nominal.initial.orientation, float))
         tr = nominal.trial.with_(gyro=nominal.trial.gyro - dbg, accel=nominal.trial.accel - dba)
-        nominal = reconstruct(tr, nominal.initial.with_(orientation=q0), method, g, **engine_options)
+        nominal = reconstruct(tr, nominal.initial.with_(orientation=q0), method, tuple(g), **engine_options)
     out = _apply(nominal, res, g)
     env = res.envelope()
     total_bg = (np.asarray(rec0.settings.get("gyro_bias_rad_s", np.zeros(3)))
