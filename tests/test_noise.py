@@ -127,3 +127,33 @@ def test_reconstruct_with_noise_attaches_the_propagated_envelope():
     np.testing.assert_array_equal(rec.position, sd.reconstruct(sc.trial, sc.initial).position)  # unchanged
     with pytest.raises(sd.InputError, match="is a unit of gyro bias"):
         sd.reconstruct(sc.trial, sc.initial, noise={"gyro_noise": "1 deg/s"})
+
+
+def test_monte_carlo_zupt_smoother_envelope():
+    """200 noisy walks through the ZUPT smoother: attitude 68 % ± 5 %; position and velocity never overconfident.
+
+    The scenario's stance velocity is exactly zero while the filter assumes σ = zupt_sigma for it,
+    so the velocity (and with it the position) envelope is conservative by construction.
+    """
+    base = sd.scenarios.get("walk", strides=3, rest_s=1.0, end_rest_s=0.5, rate_hz=100.0)
+    model = NoiseModel(gyro_noise=1e-3, accel_noise=1e-2, gyro_bias=3e-3, accel_bias=3e-2,
+                       gyro_bias_walk=1e-6, accel_bias_walk=1e-6)
+    rng = np.random.default_rng(7)
+    tr, n, sq = base.truth, base.trial.n, 10.0
+    inside = {"position": [], "velocity": [], "attitude": []}
+    for _ in range(200):
+        bg, ba = rng.normal(0, model.gyro_bias, 3), rng.normal(0, model.accel_bias, 3)
+        trial = base.trial.with_(gyro=base.trial.gyro + bg + rng.normal(0, model.gyro_noise * sq, (n, 3)),
+                                 accel=base.trial.accel + ba + rng.normal(0, model.accel_noise * sq, (n, 3)))
+        # Known initial state, no rest aids: the prior is exactly the model the noise was drawn from.
+        rec = sd.reconstruct(trial, base.initial, aid="zupt", noise=model, gyro_bias=(0, 0, 0), tilt_sigma_rad=1e-6,
+                             heading_sigma_rad=1e-6, zupt_sigma=1e-3, euler_seq=None)
+        k = slice(20, None)
+        phi = Q.log_rotvec(Q.multiply(tr.quaternion, Q.conjugate(rec.quaternion)))
+        inside["position"].append(np.abs(tr.position - rec.position)[k] <= rec.sigma_position[k])
+        inside["velocity"].append(np.abs(tr.velocity - rec.velocity)[k] <= rec.sigma_velocity[k])
+        inside["attitude"].append(np.abs(phi)[k] <= rec.sigma_attitude_axes[k])
+    frac = {name: float(np.mean(v)) for name, v in inside.items()}
+    print(frac)
+    assert abs(frac["attitude"] - 0.6827) <= 0.05, frac
+    assert frac["position"] >= 0.6827 - 0.05 and frac["velocity"] >= 0.6827 - 0.05, frac
