@@ -251,3 +251,14 @@ def test_uncertainty_geometry_for_viewers(walk):
     plain = sd.reconstruct(sd.scenarios.get("walk", strides=1).trial)
     with pytest.raises(sd.InputError, match="no envelope"):
         zupt.uncertainty_geometry(plain)
+
+
+def test_horizontal_gyro_bias_is_estimated_without_a_rest_bias():
+    # No rest aid (a zero bias subtracted): the filter alone must find the x, y gyro bias, which the
+    # ZUPTs see through the tilt it causes (z, about vertical, is only weakly observable).
+    sc = sd.scenarios.get("walk", strides=10, gyro_noise_density=5e-4, accel_noise_density=2e-3,
+                          gyro_bias=(5e-3, -4e-3, 2e-3), seed=3)
+    rec = sd.reconstruct(sc.trial, sc.initial, aid="zupt", gyro_bias=(0.0, 0.0, 0.0), noise={"gyro_bias": 1e-2})
+    assert rec.settings["iterations"] == 2
+    np.testing.assert_allclose(rec.gyro_bias_estimate[:2], [5e-3, -4e-3], atol=5e-4)
+    assert np.linalg.norm(rec.position[-1] - sc.truth.position[-1]) < 0.01 * 14.0
