@@ -16,7 +16,8 @@ gaitmap 2.6 pins numpy < 2.1 and pandas < 2.4, so it lives in its own environmen
 
 Without gaitmap installed only strapdown's table is printed.  ``--numba`` also times
 strapdown's filter recursion in pure Python against the numba build, ``--million`` a
-1,000,000-sample ZUPT reconstruction of the walk scenario.
+1,000,000-sample ZUPT reconstruction of the walk scenario, ``--walk-seeds N`` the walk
+scenario's goals over N noise seeds.
 """
 
 from __future__ import annotations
@@ -173,12 +174,37 @@ def bench_million(rate_hz: float = 1000.0) -> None:
           f"final error {err:.2f} m of {strides * 1.4:.0f} m; peak RSS {peak:.0f} MiB")
 
 
+def bench_walk_seeds(seeds: int) -> None:
+    """The walk scenario's goals over several noise seeds: stride MAE, final error, unaided error."""
+    rows = []
+    for seed in range(seeds):
+        sc = sd.scenarios.get("walk", gyro_noise_density=5e-4, accel_noise_density=2e-3,
+                              gyro_bias=(3e-3, -2e-3, 4e-3), accel_bias=(0.03, -0.02, 0.04), seed=seed)
+        rec = sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+        tr = sc.truth
+        tab = sd.gait.strides(rec)
+        ref = sd.gait.strides_from_positions(tr.time, tr.position, np.r_[tab.start, tab.end[-1]])
+        dist = float(ref.length_m.sum())
+        rows.append((seed, 100 * np.abs(tab.length_m - ref.length_m).mean(),
+                     100 * np.linalg.norm(rec.position[-1] - tr.position[-1]) / dist,
+                     np.linalg.norm(rec.nominal.position[-1] - tr.position[-1])))
+    print("\n| seed | stride MAE (cm) | final error (% of distance) | unaided final error (m) |")
+    print("|---:|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]:.3f} | {r[2]:.2f} | {r[3]:.1f} |")
+    fin = np.array([r[2] for r in rows])
+    print(f"- final error: median {np.median(fin):.2f} %, ≤ 1 % in {int((fin <= 1).sum())} of {len(rows)} seeds; "
+          f"stride MAE max {max(r[1] for r in rows):.3f} cm")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DATA)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--numba", action="store_true", help="also time the recursion in Python vs numba")
     ap.add_argument("--million", action="store_true", help="also time a 1,000,000-sample ZUPT reconstruction")
+    ap.add_argument("--walk-seeds", type=int, default=0, metavar="N",
+                    help="also run the walk scenario's goals over N noise seeds")
     args = ap.parse_args(argv)
     feet = load(args.data)
     try:
@@ -231,6 +257,8 @@ def main(argv=None) -> int:
         bench_numba(feet, args.repeats)
     if args.million:
         bench_million()
+    if args.walk_seeds:
+        bench_walk_seeds(args.walk_seeds)
     return 0
 
 
