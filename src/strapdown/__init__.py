@@ -22,6 +22,7 @@ from . import quaternion, scenarios
 from . import injury
 from . import arrays, filters
 from .mount import Mount
+from . import gait, noise, zupt  # ZUPT aid, strides, sensor noise
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct

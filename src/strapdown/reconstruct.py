@@ -311,6 +311,9 @@ def reconstruct(
     workers: int | None = None,
     mount: Any = None,
     timings: dict[str, float] | None = None,
+    aid: str | None = None,
+    noise: dict | None = None,
+    **aid_options: Any,
 ) -> Reconstruction:
     """Reconstruct inertial kinematics from body-axis measurements (Becker's method).
 
@@ -363,6 +366,10 @@ def reconstruct(
         If given, filled with the CPU seconds spent in each step (``"step1"`` …
         ``"step5"``, summed over spans and worker threads) and the wall time of
         the whole call (``"total"``), for profiling.
+    aid : {None, "zupt"}, noise : dict, optional, **aid_options
+        Zero-velocity-update aiding for a foot-mounted IMU, and sensor noise for
+        1-σ envelopes (``rec.stance``, ``rec.sigma_position``, …): see
+        :func:`strapdown.zupt.reconstruct_zupt` and :mod:`strapdown.noise`.
 
     Returns
     -------
@@ -384,12 +391,18 @@ def reconstruct(
     True
     """
     wall = time.perf_counter()
+    if mount is not None:  # the sensor's trial → the body point's, before anything else sees it
+        trial = _mount.body_point_trial(trial, mount, initial)
+    if aid is not None or noise is not None or aid_options:  # ZUPT aid, noise envelopes: strapdown.zupt
+        from .zupt import reconstruct_aided
+
+        return reconstruct_aided(trial, initial, method, gravity, aid=aid, noise=noise, alpha_window=alpha_window,
+                                 gyro_bias=gyro_bias, rest=rest, level_from_rest=level_from_rest, start=start,
+                                 euler_seq=euler_seq, **aid_options)
     if method not in METHODS:
         raise InputError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
     if euler_seq is not None:
         euler.check_sequence(euler_seq)
-    if mount is not None:
-        trial = _mount.body_point_trial(trial, mount, initial)
     trial, initial, g, info = _prepare(trial, initial, gravity, gyro_bias, rest, level_from_rest, start)
     t = trial.time
     check_steps(t, trial.name)

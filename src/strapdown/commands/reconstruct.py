@@ -53,6 +53,8 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
                    help="integrate from time T (s); the initial state applies there, the rest window may lie before")
     g.add_argument("--alpha-window", type=float, default=None, metavar="S",
                    help="smoothing window (s) of the angular-acceleration derivative (default: none)")
+    g.add_argument("--aid", choices=("zupt",), default=None,
+                   help="zupt: zero-velocity updates for a foot-mounted IMU (Kalman filter + RTS smoother)")
 
 
 def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]:
@@ -86,6 +88,8 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
               alpha_window=args.alpha_window if args.alpha_window is not None else saved.get("alpha_window"),
               gyro_bias=bias,
               rest=rest, level_from_rest=args.level, start=args.start)
+    if getattr(args, "aid", None):
+        kw["aid"] = args.aid
     return init, kw
 
 
