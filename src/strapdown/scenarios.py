@@ -360,11 +360,76 @@ def sled(
     )
 
 
+def near_lock(
+    rate_hz: float = 100.0,
+    duration_s: float = 2.0,
+    miss_deg: float = 1.0,
+    pitch_rate: float = 8.0,
+    yaw_rate: float = 0.3,
+    radius_m: float = 0.5,
+    period_s: float = 8.0,
+    gravity=DEFAULT_GRAVITY,
+    inputs: str = "gyro",
+    accel_kind: str = "specific_force",
+    gyro_noise_rad_s: float = 0.0,
+    accel_noise_m_s2: float = 0.0,
+    seed: int = 0,
+) -> Scenario:
+    """Somersaults that pass ``miss_deg`` from ZYX gimbal lock: the teaching scenario.
+
+    ``q = q_z(Ω t) ⊗ q_y(W t) ⊗ q_z(δ)`` (Ω = ``yaw_rate``, W = ``pitch_rate``,
+    δ = ``miss_deg``): the body x axis turns over the top at
+    ``(cos δ cos Wt, sin δ, −cos δ sin Wt)`` (before the slow yaw), so the ZYX
+    pitch ``θ = asin(cos δ sin Wt)`` comes within δ of ±90° every π/W s while
+    yaw and roll sweep 180° at up to ≈ W/δ rad/s.  Inertial rate
+    ``ω_i = (−W sin Ωt, W cos Ωt, Ω)``, ``α_i = (−WΩ cos Ωt, −WΩ sin Ωt, 0)``;
+    body ``ω_b = Cᵀ ω_i`` and ``α_b = Cᵀ α_i`` (the transport term ω_b × ω_b
+    vanishes).  Position: the tumble's horizontal circle at 1 m height.
+
+    With the defaults (100 Hz, 8 rad/s, δ = 1°) fixed-step RK4 Euler-angle
+    integration ends ≈ 32° wrong while the quaternion path stays within 1e-5°.
+
+    Examples
+    --------
+    >>> sc = near_lock()
+    >>> round(float(np.degrees(np.arcsin(np.cos(np.radians(1.0))))), 6)
+    89.0
+    """
+    t = _time(rate_hz, duration_s)
+    d = math.radians(miss_deg)
+    ez, ey = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    qz = quat.axis_angle(ez, yaw_rate * t)
+    qy = quat.axis_angle(ey, pitch_rate * t)
+    q = quat.multiply(quat.multiply(qz, qy), np.broadcast_to(quat.axis_angle(ez, d), qz.shape))
+    W, Om = pitch_rate, yaw_rate
+    so, co = np.sin(Om * t), np.cos(Om * t)
+    w_i = np.stack([-W * so, W * co, np.full_like(t, Om)], 1)
+    a_i = np.stack([-W * Om * co, -W * Om * so, np.zeros_like(t)], 1)
+    qc = quat.conjugate(q)
+    w = quat.rotate(qc, w_i)
+    al = quat.rotate(qc, a_i)
+    wc = 2 * math.pi / period_s
+    R = radius_m
+    one = np.ones_like(t)
+    p = np.stack([R * np.sin(wc * t), R * (1 - np.cos(wc * t)), one], 1)
+    v = np.stack([R * wc * np.cos(wc * t), R * wc * np.sin(wc * t), 0 * t], 1)
+    a = np.stack([-R * wc * wc * np.sin(wc * t), R * wc * wc * np.cos(wc * t), 0 * t], 1)
+    params = dict(rate_hz=rate_hz, duration_s=duration_s, miss_deg=miss_deg, pitch_rate=pitch_rate,
+                  yaw_rate=yaw_rate, radius_m=radius_m, period_s=period_s)
+    return _build(
+        "near_lock",
+        f"somersaults passing {miss_deg:g}° from ZYX gimbal lock every {math.pi / pitch_rate:.3f} s",
+        t, q, w, al, p, v, a, gravity, inputs, accel_kind, params,
+        (gyro_noise_rad_s, accel_noise_m_s2, seed),
+    )
+
+
 _FACTORIES: dict[str, Callable[..., Scenario]] = {
     "coning": coning,
     "sculling": sculling,
     "tumble": tumble,
     "sled": sled,
+    "near_lock": near_lock,
 }
 _ALIASES = {"coning_at_point": "coning", "gimbal": "tumble", "gimbal_lock": "tumble", "impact": "sled"}
 NAMES = tuple(_FACTORIES)
