@@ -65,8 +65,9 @@ def test_euler_integration_runs_in_background_and_reports():
 
 
 @pytest.mark.parametrize("channel", list(CHANNELS))
-def test_chart_data_has_marker_at_now(channel):
-    m = Model(_loaded())
+def test_chart_data_is_finite_with_marker_at_now(channel):
+    """uPlot draws nothing when a series holds NaN: every array is finite, the marker crosses at t_now."""
+    m = Model(_loaded("near_lock"), integrate_euler=sd.integrate_euler)
     res = m.result(m.default_settings)
     m.start_euler(res)
     t = time.monotonic()
@@ -75,11 +76,38 @@ def test_chart_data_has_marker_at_now(channel):
     out = chart_data(res, channel, 1.0)
     assert out is not None
     data, labels, _unit = out
-    assert len(data) == len(labels) + 2 and len({len(d) for d in data}) == 1
+    # t, the curves, two clip-mark series, the marker; all of one length and finite.
+    assert len(data) == len(labels) + 4 and len({len(d) for d in data}) == 1
+    assert all(np.all(np.isfinite(d)) for d in data)
     tt, marker = data[0], data[-1]
     assert np.all(np.diff(tt) >= 0)
-    j = np.flatnonzero(np.isfinite(marker))
-    assert len(j) == 2 and np.allclose(tt[j], 1.0)
+    j = int(np.flatnonzero(marker > 1)[0])  # first sample above the "now" scale [0, 1]
+    assert tt[j] == 1.0 and tt[j - 1] == 1.0 and np.all(marker[:j] == -1.0) and np.all(marker[j:] == 2.0)
+    sc = out.scale
+    for col in data[1 : 1 + len(labels)]:
+        assert np.all((col >= sc.lo) & (col <= sc.hi))
+
+
+def test_chart_of_euler_rates_at_lock_is_clipped_not_flattened():
+    """At the tumble's exact lock the Euler rates reach ~1e12 deg/s; the scale must follow the bulk."""
+    m = Model(_loaded("tumble"))
+    res = m.result(m.default_settings)
+    rates = np.degrees(res.rec.euler_rate("ZYX"))
+    out = chart_data(res, "Euler rates", 0.5)
+    sc = out.scale
+    bulk = np.percentile(np.abs(rates[np.isfinite(rates)]), 99)
+    assert sc.clipped and sc.hi < 2 * bulk and sc.n_above + sc.n_below >= 1
+    assert np.nanmax(np.abs(rates)) > 1e6 * sc.hi  # the spike is real and would flatten an auto range
+
+
+def test_chart_values_at_now_are_interpolated():
+    m = Model(_loaded("coning"))
+    res = m.result(m.default_settings)
+    out = chart_data(res, "raw: gyro (body)", 0.005)  # between samples 0 and 1 (100 Hz)
+    tt, gx = out.data[0], out.data[1]
+    j = int(np.flatnonzero(tt == 0.005)[0])
+    g = res.rec.trial.gyro[:, 0]
+    assert gx[j] == pytest.approx(0.5 * (g[0] + g[1]), abs=1e-15)
 
 
 def test_view_bad_file_exits_nonzero(tmp_path, capsys):

@@ -146,7 +146,7 @@ class Layout:
     center : (3,) float
         Centre of the trajectory's bounding box.
     extent : float
-        Largest side of the bounding box (≥ 1 m so a body at rest still has a scene).
+        Largest side of the bounding box (1 m when it is under 1 mm, so a body at rest still has a scene).
     body : float
         Length of the drawn body on the trajectory.
     exhibit : float
@@ -156,11 +156,16 @@ class Layout:
     arrow_a : float
         Drawn length per m/s² of acceleration (s²).
     classroom : (3,) float
-        Where the gimbal and the side-by-side bodies stand, beside the trajectory.
+        Where the gimbal stands, beside the trajectory (+x of it); the quaternion
+        body (with the Euler ghost) stands ``spacing`` further along +x.
     spacing : float
         Distance between classroom exhibits.
     grid : float
         Ground grid side.
+    lo, hi : (3,) float
+        Corners of the trajectory's bounding box.
+    floor : float
+        Height of the ground grid (the lowest point of the scene).
     """
 
     center: np.ndarray
@@ -172,6 +177,9 @@ class Layout:
     classroom: np.ndarray
     spacing: float
     grid: float
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    floor: float = 0.0
 
 
 def layout_for(positions: np.ndarray, velocity: np.ndarray | None = None,
@@ -184,8 +192,13 @@ def layout_for(positions: np.ndarray, velocity: np.ndarray | None = None,
         Decimated histories are fine: only their ranges are used.
     """
     p = np.asarray(positions, dtype=float)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) == 0:
+        p = np.zeros((1, 3))
     lo, hi = p.min(axis=0), p.max(axis=0)
-    extent = float(max(np.max(hi - lo), 1.0))
+    span = float(np.max(hi - lo))
+    # Any size from mm to km is drawn to scale; a body at rest still gets a 1 m scene.
+    extent = span if span >= 1e-3 else 1.0
     center = (lo + hi) / 2.0
     body = 0.08 * extent
     exhibit = 0.16 * extent
@@ -198,9 +211,10 @@ def layout_for(positions: np.ndarray, velocity: np.ndarray | None = None,
         return 0.25 * extent / m if m > 1e-9 else 0.0
 
     spacing = 2.8 * exhibit
-    classroom = np.array([hi[0] + 0.3 * extent + 1.5 * exhibit, center[1] - spacing, lo[2] + 1.5 * exhibit])
+    classroom = np.array([hi[0] + 0.3 * extent + 1.5 * exhibit, center[1], lo[2] + 1.5 * exhibit])
+    floor = float(min(lo[2], classroom[2] - 1.5 * exhibit))
     return Layout(center, extent, body, exhibit, per_unit(velocity), per_unit(acceleration),
-                  classroom, spacing, float(2.0 * extent + 6 * spacing))
+                  classroom, spacing, float(2.0 * extent + 6 * spacing), lo, hi, floor)
 
 
 def arrow(origin: np.ndarray, vector: np.ndarray, scale: float) -> np.ndarray:

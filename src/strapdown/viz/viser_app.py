@@ -39,18 +39,18 @@ class ViserApp:
     """
 
     def __init__(self, loaded: Any, host: str = "127.0.0.1", port: int = 8080, fps: float = 40.0,
-                 mesh: str = "sensor_box", verbose: bool = False) -> None:
+                 mesh: str = "auto", verbose: bool = False, model_options: dict | None = None) -> None:
         import viser
 
-        self.model = Model(loaded)
+        self.model = Model(loaded, **(model_options or {}))
         self.default = self.model.result(self.model.default_settings)  # computed before any tab connects
-        self.mesh = body_mesh(mesh)
+        self.mesh = body_mesh(_mesh_for(mesh, loaded))
         self.fps = fps
         self.views: dict[int, ClientView] = {}
         self._views_lock = threading.Lock()
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        add_shared_scene(self.server.scene, self.model.layout)
+        add_shared_scene(self.server.scene)
         self._stop = threading.Event()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -60,6 +60,7 @@ class ViserApp:
     # ------------------------------------------------------------------ clients
     def _connect(self, client: Any) -> None:
         view = ClientView(client, self.model, self.mesh, self.default)
+        view.after_connect()
         with self._views_lock:
             self.views[client.client_id] = view
 
@@ -82,12 +83,22 @@ class ViserApp:
             for view in self.view_list():
                 try:
                     view.tick(dt)
-                except Exception:  # noqa: BLE001 - a tab closing mid-frame must not stop the others
-                    pass
+                except Exception as exc:  # noqa: BLE001 - a tab closing mid-frame must not stop the others
+                    self._tick_failed(view, exc)
             # Sleep to the next frame boundary (why not a fixed sleep: a slow frame would drift the rate).
             spare = period - (time.perf_counter() - now)
             if spare > 0:
                 self._stop.wait(spare)
+
+    def _tick_failed(self, view: ClientView, exc: Exception) -> None:
+        """A frame failed: a closed tab is dropped quietly, anything else is said once on stderr."""
+        import sys
+
+        with self._views_lock:
+            alive = view in self.views.values()
+        if alive and not getattr(view, "_tick_error_reported", False):
+            view._tick_error_reported = True
+            print(f"strapdown: viewer frame failed for one tab: {type(exc).__name__}: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -107,6 +118,15 @@ class ViserApp:
         self._thread.join(timeout=2.0)
         self.server.stop()
         self.model.close()
+
+
+def _mesh_for(choice: str, loaded: Any) -> str:
+    """``auto``: the head for the head-impact sled, the sensor box for everything else."""
+    if choice != "auto":
+        return choice
+    meta = getattr(loaded, "meta", {}) or {}
+    names = {str(meta.get("scenario") or ""), str(getattr(loaded.trial, "name", "") or "")}
+    return "head" if any("sled" in n for n in names) else "sensor_box"
 
 
 def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print) -> int:

@@ -21,11 +21,12 @@ from .. import quaternion as quat
 from ..trial import InputError
 from . import scene
 
-__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY"]
+__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options"]
 
 METHODS = ("magnus4", "rk4", "becker")
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.80665)
+STANDARD_GRAVITY = 9.80665  # m/s² per g
 
 
 @dataclass(frozen=True)
@@ -43,9 +44,21 @@ class Settings:
     gravity_on : bool
         Use the trial's gravity (True) or zero gravity (False).
     bias : str
-        ``"off"`` or ``"rest"`` (subtract the mean gyro over the rest window).
+        ``"off"``, ``"rest"`` (subtract the mean gyro over the rest window) or
+        ``"given"`` (the vector given on the command line, :attr:`Model.bias_vector`).
     rest_s : float
-        Length of the rest window at the start (s); 0 lets the engine detect it.
+        Length of the rest window at the start (s); 0 lets the engine detect it
+        (or uses the window given on the command line).
+    level : bool
+        Initial roll and pitch from gravity over the rest window.
+    start_s : float or None
+        Integrate from this instant (s); the initial state applies there.
+    attitude_only : bool
+        Show the orientation only: position held at the origin (for trials whose
+        unaided position drifts).
+    step : int
+        Use every ``step``-th sample (1 = all): the step-size lesson, where the
+        Euler-angle error grows with the step and the quaternion error does not.
     """
 
     method: str = "magnus4"
@@ -54,6 +67,10 @@ class Settings:
     gravity_on: bool = True
     bias: str = "off"
     rest_s: float = 0.0
+    level: bool = False
+    start_s: float | None = None
+    attitude_only: bool = False
+    step: int = 1
 
 
 @dataclass(eq=False)
@@ -80,6 +97,16 @@ class Result:
     euler_error : (N,) rad or None
         Attitude error of the Euler-integrated path against the truth, or
         against the quaternion path when the trial has no truth.
+    truth_p : (N, 3) m or None
+        Reference position (scenario truth or an optical reference; NaN where missing).
+    err_pos : (N,) m or None
+        |p − p_ref|.
+    truth_path : scene.DisplayPath or None
+        The reference path decimated for drawing.
+    layout : scene.Layout
+        Sizes and places for this result (each re-reconstruction re-fits the scene).
+    drift : viser_state.DriftReport or None
+        Set when the position is implausible for a body-mounted sensor.
     """
 
     settings: Settings
@@ -92,12 +119,32 @@ class Result:
     euler: Any = None
     euler_error: np.ndarray | None = None
     euler_failed: str | None = None
+    truth_p: np.ndarray | None = None
+    err_pos: np.ndarray | None = None
+    truth_path: scene.DisplayPath | None = None
+    layout: scene.Layout | None = None
+    drift: Any = None
     _waiters: list | None = None  # callbacks waiting for the Euler thread (None: not started)
 
     @property
     def time(self) -> np.ndarray:
         """Sample instants (s), (N,)."""
         return self.rec.time
+
+    @property
+    def position(self) -> np.ndarray:
+        """Drawn position (N, 3) m: the reconstruction's, or zeros for ``attitude_only``."""
+        return np.zeros_like(self.rec.position) if self.settings.attitude_only else self.rec.position
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Drawn velocity (N, 3) m/s (zeros for ``attitude_only``)."""
+        return np.zeros_like(self.rec.velocity) if self.settings.attitude_only else self.rec.velocity
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        """Drawn inertial acceleration (N, 3) m/s² (zeros for ``attitude_only``)."""
+        return np.zeros_like(self.rec.acceleration) if self.settings.attitude_only else self.rec.acceleration
 
 
 def _angle_error(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -114,15 +161,21 @@ CHANNELS: dict[str, tuple[tuple[str, ...], Callable[[Result], np.ndarray | None]
     "raw: accel (body)": (("x", "y", "z"), lambda r: r.rec.trial.accel, "m/s²"),
     "raw: gyro (body)": (("x", "y", "z"), lambda r: r.rec.trial.gyro, "rad/s"),
     "raw: angular accel (body)": (("x", "y", "z"), lambda r: r.rec.angular_acceleration_body, "rad/s²"),
-    "position": (("x", "y", "z"), lambda r: r.rec.position, "m"),
-    "velocity": (("x", "y", "z"), lambda r: r.rec.velocity, "m/s"),
-    "acceleration (inertial)": (("x", "y", "z"), lambda r: r.rec.acceleration, "m/s²"),
+    "position": (("x", "y", "z"), lambda r: r.position, "m"),
+    "velocity": (("x", "y", "z"), lambda r: r.velocity, "m/s"),
+    "acceleration (inertial)": (("x", "y", "z"), lambda r: r.acceleration, "m/s²"),
     "angular velocity (inertial)": (("x", "y", "z"), lambda r: r.rec.angular_velocity, "rad/s"),
     "quaternion": (("w", "x", "y", "z"), lambda r: r.rec.quaternion, ""),
     "quaternion norm − 1": (("|q|−1",), lambda r: (r.rec.quaternion_norm - 1.0)[:, None], ""),
     "Euler angles": (("θ1", "θ2", "θ3"), lambda r: np.degrees(r.angles), "deg"),
     "Euler rates": (("θ̇1", "θ̇2", "θ̇3"), lambda r: np.degrees(r.rec.euler_rate(r.settings.seq)), "deg/s"),
     "distance to gimbal lock": (("distance",), lambda r: np.degrees(r.lock)[:, None], "deg"),
+    "attitude error vs reference": (("quaternion path",), lambda r: None if r.err_quat is None
+                                    else np.degrees(r.err_quat)[:, None], "deg"),
+    "position error vs reference": (("|p − p_ref|",), lambda r: None if r.err_pos is None
+                                    else r.err_pos[:, None], "m"),
+    "raw: accel (body) in g": (("x", "y", "z"), lambda r: r.rec.trial.accel / STANDARD_GRAVITY, "g"),
+    "acceleration (inertial) in g": (("x", "y", "z"), lambda r: r.acceleration / STANDARD_GRAVITY, "g"),
     "attitude error (quaternion vs Euler path)": (
         ("quaternion", "Euler"),
         lambda r: None if r.euler_error is None else np.degrees(np.stack(
@@ -140,6 +193,36 @@ def _lower_priority() -> None:
         os.nice(19)
 
 
+def _every(trial: Any, step: int) -> Any:
+    """Every ``step``-th sample of a trial (display lesson: a coarser fixed step)."""
+    pick = lambda x: None if x is None else x[::step]  # noqa: E731
+    return replace(trial, time=trial.time[::step], accel=trial.accel[::step], gyro=pick(trial.gyro),
+                   angular_accel=pick(trial.angular_accel), magnetometer=pick(trial.magnetometer))
+
+
+def stored_engine_options(loaded: Any) -> dict[str, Any]:
+    """Reconstruction settings stored in a file (strapdown's MCAP), as ``reconstruct()`` keywords.
+
+    Only what the file says; an empty dict for CSVs, scenarios and foreign files.
+    """
+    meta = dict(getattr(loaded, "meta", {}) or {})
+    rec = ((meta.get("records") or {}).get("reconstruction") or {}) if isinstance(meta.get("records"), dict) else {}
+    st = dict(rec.get("settings") or {})
+    out: dict[str, Any] = {}
+    if meta.get("method") in METHODS:
+        out["method"] = meta["method"]
+    for key, name in (("gyro_bias", "gyro_bias"), ("level_from_rest", "level_from_rest"),
+                      ("start_s", "start"), ("alpha_window_s", "alpha_window")):
+        if st.get(key) not in (None, False):
+            out[name] = st[key]
+    r = st.get("rest")
+    if r is not None:
+        out["rest"] = tuple(r) if isinstance(r, (list, tuple)) else r
+    if isinstance(out.get("gyro_bias"), list):
+        out["gyro_bias"] = tuple(float(x) for x in out["gyro_bias"])
+    return out
+
+
 class Model:
     """The loaded trial and its cached reconstructions (thread-safe).
 
@@ -154,11 +237,20 @@ class Model:
         Points drawn for a trajectory (display only).
     cache_size : int
         Reconstructions kept (each is ≈ 300 bytes × N).
+    initial : strapdown.InitialState, optional
+        Replaces the file's initial state (``--p0/--v0/--q0/--omega0``).
+    engine : dict, optional
+        ``reconstruct()`` keywords from the command line (``method``, ``gravity``,
+        ``gyro_bias``, ``rest``, ``level_from_rest``, ``start``, ``alpha_window``);
+        they override what the file stored, which overrides the defaults.
+    seq : str, optional
+        Euler sequence shown first (``--euler-seq``; default the file's, else ZYX).
     """
 
     def __init__(self, loaded: Any, *, reconstruct: Callable | None = None,
                  integrate_euler: Callable | None = None, max_points: int = 4000,
-                 cache_size: int = 3) -> None:
+                 cache_size: int = 3, initial: Any = None, engine: dict | None = None,
+                 seq: str | None = None) -> None:
         from ..reconstruct import integrate_euler as _ie, reconstruct as _rc
 
         # The engine's Euler integration is a per-sample Python loop (≈ 10 µs/sample):
@@ -170,7 +262,7 @@ class Model:
         integrate_euler = integrate_euler or _ie
         self.loaded = loaded
         self.trial = loaded.trial
-        self.initial = loaded.initial
+        self.initial = initial if initial is not None else loaded.initial
         self.truth = loaded.truth
         self._reconstruct = reconstruct
         self._integrate_euler = integrate_euler
@@ -180,13 +272,23 @@ class Model:
         self._lock = threading.Lock()
         self._euler_threads: dict[Settings, threading.Thread] = {}
         meta = dict(getattr(loaded, "meta", {}) or {})
-        g = meta.get("gravity_m_s2", meta.get("gravity"))
+        eng = {**stored_engine_options(loaded), **{k: v for k, v in (engine or {}).items() if v is not None}}
+        g = eng.get("gravity", meta.get("gravity_m_s2", meta.get("gravity")))
         self.gravity = tuple(float(x) for x in g) if g is not None else DEFAULT_GRAVITY
-        seq = meta.get("euler_seq", meta.get("seq", "ZYX"))
-        method = meta.get("method", "magnus4")
+        self.alpha_window = eng.get("alpha_window")
+        bias = eng.get("gyro_bias")
+        self.bias_vector = None if bias in (None, "rest") else tuple(float(x) for x in bias)
+        rest = eng.get("rest")
+        self.rest_window = tuple(float(x) for x in rest) if isinstance(rest, (list, tuple)) else None
+        fseq = seq or meta.get("euler_seq", meta.get("seq", "ZYX"))
+        method = eng.get("method", "magnus4")
         self.default_settings = Settings(
             method=method if method in METHODS else "magnus4",
-            seq=seq if isinstance(seq, str) and len(seq) == 3 else "ZYX",
+            seq=fseq if isinstance(fseq, str) and len(fseq) == 3 else "ZYX",
+            bias="rest" if bias == "rest" else "given" if self.bias_vector is not None else "off",
+            rest_s=(self.rest_window[1] - self.rest_window[0]) if self.rest_window else 0.0,
+            level=bool(eng.get("level_from_rest", False)),
+            start_s=None if eng.get("start") is None else float(eng["start"]),
         )
         self.layout: scene.Layout | None = None
 
@@ -195,29 +297,83 @@ class Model:
         """Label of the trial (file or scenario name)."""
         return self.trial.name or "trial"
 
+    def engine_kwargs(self, s: Settings, trial: Any) -> dict[str, Any]:
+        """``reconstruct()`` keywords (beyond method and gravity) for settings ``s`` on ``trial``."""
+        kw: dict[str, Any] = {"alpha_window": self.alpha_window}
+        if s.bias == "rest":
+            kw["gyro_bias"] = "rest"
+        elif s.bias == "given":
+            if self.bias_vector is None:
+                raise InputError("no gyro bias vector was given (--gyro-bias 'BX BY BZ')")
+            kw["gyro_bias"] = self.bias_vector
+        elif s.bias != "off":
+            raise InputError(f"unknown bias removal {s.bias!r} (off, rest or given)")
+        if s.bias == "rest" or s.level:
+            if self.rest_window is not None and abs((self.rest_window[1] - self.rest_window[0]) - s.rest_s) < 1e-9:
+                kw["rest"] = self.rest_window
+            elif s.rest_s > 0:
+                kw["rest"] = (float(trial.time[0]), float(trial.time[0]) + s.rest_s)
+            else:
+                kw["rest"] = "auto"
+        if s.level:
+            kw["level_from_rest"] = True
+        if s.start_s is not None:
+            kw["start"] = s.start_s
+        return kw
+
+    def _truth_for(self, rec: Any, step: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Reference orientation and position on ``rec``'s samples (NaN where the reference is missing)."""
+        tr = self.truth
+        if tr is None:
+            return None, None
+        tt = np.asarray(getattr(tr, "time", self.trial.time), float)[::step]
+        q = getattr(tr, "quaternion", None)
+        p = getattr(tr, "position", None)
+        t = rec.time
+        i0 = int(np.searchsorted(tt, t[0] - 1e-9))
+        if i0 + len(t) > len(tt) or not np.allclose(tt[i0 : i0 + len(t)], t, rtol=0, atol=1e-9):
+            return None, None
+        sl = slice(i0, i0 + len(t))
+        q = None if q is None else np.asarray(q, float)[::step][sl]
+        p = None if p is None else np.asarray(p, float)[::step][sl]
+        return q, p
+
     def _run(self, s: Settings) -> Result:
         trial = self.trial
+        if s.step > 1:
+            trial = _every(trial, int(s.step))
         if s.accel_kind is not None and s.accel_kind != trial.accel_kind:
             trial = trial.with_(accel_kind=s.accel_kind)
         gravity = self.gravity if s.gravity_on else (0.0, 0.0, 0.0)
-        kw: dict[str, Any] = {}
-        if s.bias == "rest":
-            kw["gyro_bias"] = "rest"
-            kw["rest"] = (float(trial.time[0]), float(trial.time[0]) + s.rest_s) if s.rest_s > 0 else "auto"
-        elif s.bias != "off":
-            raise InputError(f"unknown bias removal {s.bias!r} (off or rest)")
+        kw = self.engine_kwargs(s, trial)
         rec = self._reconstruct(trial, self.initial, method=s.method, gravity=gravity, **kw)
         angles = rec.euler(s.seq)
         lock = scene.lock_distance(angles, s.seq)
-        path = scene.display_path(rec.position, self.max_points)
-        truth_q = err = None
-        if self.truth is not None and getattr(self.truth, "quaternion", None) is not None:
-            truth_q = np.asarray(self.truth.quaternion, float)
-            if truth_q.shape == rec.quaternion.shape:
-                err = _angle_error(rec.quaternion, truth_q)
-            else:
-                truth_q = None
-        return Result(s, rec, angles, lock, path, truth_q, err)
+        res = Result(s, rec, angles, lock, scene.display_path(np.zeros((1, 3))))
+        res.path = scene.display_path(res.position, self.max_points)
+        truth_q, truth_p = self._truth_for(rec, int(s.step))
+        if truth_q is not None:
+            res.truth_q = truth_q
+            ok = np.all(np.isfinite(truth_q), axis=1)
+            err = np.full(len(truth_q), np.nan)
+            err[ok] = _angle_error(rec.quaternion[ok], truth_q[ok])
+            res.err_quat = err
+        if truth_p is not None and not s.attitude_only:
+            res.truth_p = truth_p
+            res.err_pos = np.linalg.norm(rec.position - truth_p, axis=1)
+            fin = np.all(np.isfinite(truth_p), axis=1)
+            if fin.any():
+                res.truth_path = scene.display_path(truth_p[fin], self.max_points)
+        idx = res.path.index
+        pts = res.path.points
+        if res.truth_path is not None:
+            pts = np.vstack([pts, res.truth_path.points])
+        res.layout = scene.layout_for(pts, res.velocity[idx], res.acceleration[idx])
+        from .viser_state import drift_report
+
+        if not s.attitude_only:
+            res.drift = drift_report(rec.velocity[idx], res.path.points, float(rec.time[-1] - rec.time[0]))
+        return res
 
     def result(self, settings: Settings) -> Result:
         """The result of ``settings`` (computed once, then cached).
@@ -239,9 +395,7 @@ class Model:
             while len(self._cache) > self._cache_size:
                 self._cache.popitem(last=False)
             if self.layout is None:
-                p = res.path.points
-                idx = res.path.index
-                self.layout = scene.layout_for(p, res.rec.velocity[idx], res.rec.acceleration[idx])
+                self.layout = res.layout
         return res
 
     def start_euler(self, res: Result, done: Callable[[Result], None] | None = None) -> None:
@@ -264,18 +418,18 @@ class Model:
         def work() -> None:
             s = res.settings
             try:
-                kw: dict[str, Any] = {}
-                if s.bias == "rest":
-                    kw = {"gyro_bias": "rest", "rest": res.rec.settings.get("rest_window_s", "auto")}
-                    if isinstance(kw["rest"], list):
-                        kw["rest"] = tuple(kw["rest"])
-                if self._euler_in_process and self.trial.n > 20_000:
-                    eul = self._process_pool().submit(
-                        self._integrate_euler, self.trial, self.initial, seq=s.seq, **kw).result()
+                # The quaternion path's own trial (sliced at the start, bias removed) and start state (levelled).
+                trial, init = res.rec.trial, res.rec.initial
+                kw = {"alpha_window": self.alpha_window}
+                if self._euler_in_process and trial.n > 20_000:
+                    eul = self._process_pool().submit(self._integrate_euler, trial, init, seq=s.seq, **kw).result()
                 else:
-                    eul = self._integrate_euler(self.trial, self.initial, seq=s.seq, **kw)
+                    eul = self._integrate_euler(trial, init, seq=s.seq, **kw)
                 ref = res.truth_q if res.truth_q is not None else res.rec.quaternion
-                res.euler_error = _angle_error(eul.quaternion, ref)
+                ok = np.all(np.isfinite(ref), axis=1)
+                err = np.full(len(ref), np.nan)
+                err[ok] = _angle_error(eul.quaternion[ok], ref[ok])
+                res.euler_error = err
                 res.euler = eul
             except Exception as exc:  # noqa: BLE001 - shown in the GUI, not fatal for the scene
                 res.euler_failed = f"{type(exc).__name__}: {exc}"

@@ -15,8 +15,9 @@ import numpy as np
 
 from . import scene
 from .viser_model import Result
+from .viser_state import CameraFit, fit_camera, nice
 
-__all__ = ["SceneNodes", "body_mesh", "add_shared_scene"]
+__all__ = ["SceneNodes", "body_mesh", "add_shared_scene", "scene_fit", "legend_html", "LEGEND"]
 
 FAINT = (185, 190, 200)
 BRIGHT = (255, 140, 0)
@@ -25,6 +26,7 @@ ACC = (220, 50, 120)
 RING = ((235, 150, 40), (150, 90, 210), (40, 170, 160))
 QUAT_COLOR = (90, 200, 255)
 EULER_COLOR = (240, 120, 90)
+TRUTH = (40, 40, 40)
 
 
 def body_mesh(name: str = "sensor_box") -> list[tuple[np.ndarray, np.ndarray, tuple[int, int, int]]]:
@@ -57,29 +59,52 @@ def body_mesh(name: str = "sensor_box") -> list[tuple[np.ndarray, np.ndarray, tu
     return parts
 
 
-def add_shared_scene(scene_api: Any, layout: scene.Layout) -> None:
-    """Ground grid and world axes, the same for every tab (on ``server.scene``)."""
+def add_shared_scene(scene_api: Any, layout: scene.Layout | None = None) -> None:
+    """What every tab shares on ``server.scene``: only the up direction (z up).
+
+    Grid, world axes and everything sized by the trial are per tab (each tab's
+    result may have its own scale after a re-reconstruction).
+    """
     scene_api.set_up_direction("+z")
-    c = layout.center
-    scene_api.add_grid(
-        "/ground", width=layout.grid, height=layout.grid, plane="xy",
-        cell_size=_nice(layout.extent / 10), section_size=_nice(layout.extent / 2),
-        position=(float(c[0]) + layout.spacing, float(c[1]), 0.0),
-    )
-    scene_api.add_frame("/world", axes_length=0.15 * layout.extent, axes_radius=0.004 * layout.extent)
 
 
 def _nice(x: float) -> float:
     """Round a grid spacing to 1, 2 or 5 × 10^k (m) so the grid reads as a ruler."""
-    if x <= 0:
-        return 1.0
-    e = np.floor(np.log10(x))
-    m = x / 10**e
-    return float((1 if m < 1.5 else 2 if m < 3.5 else 5) * 10**e)
+    return nice(x)
+
+
+LEGEND = (
+    ("body (quaternion path)", QUAT_COLOR, "the reconstructed sensor on its path"),
+    ("travelled path", BRIGHT, "bright behind the body, faint ahead"),
+    ("velocity arrow", VEL, "hidden below the noise floor"),
+    ("acceleration arrow", ACC, "inertial, gravity removed; hidden below the noise floor"),
+    ("reference (wireframe, dark path)", TRUTH, "truth or optical reference, when the trial has one"),
+    ("Euler-integrated ghost", EULER_COLOR, "over the quaternion body in the classroom, with its error"),
+    ("gimbal rings outer/middle/inner", RING[0], "turn by θ1, θ2, θ3; pivot rods coloured by body axis"),
+)
+
+
+def legend_html() -> str:
+    """The scene legend as HTML (colour swatch, name, one line of meaning)."""
+    rows = []
+    for name, rgb, what in LEGEND:
+        sw = (f"<span style='display:inline-block;width:10px;height:10px;background:rgb{tuple(rgb)};"
+              "margin-right:6px;border:1px solid #0003'></span>")
+        if name.startswith("gimbal"):
+            sw = "".join(f"<span style='display:inline-block;width:10px;height:10px;background:rgb{tuple(c)};"
+                         "margin-right:2px'></span>" for c in RING) + "&nbsp;"
+        rows.append(f"<div style='font-size:11px;line-height:1.35'>{sw}<b>{name}</b> — {what}</div>")
+    rows.append("<div style='font-size:11px'>axes: <span style='color:#dc3c3c'>x</span> "
+                "<span style='color:#3cb44b'>y</span> <span style='color:#3c6ee6'>z</span> (world axes at the "
+                "origin, body axes on each body)</div>")
+    return "".join(rows)
 
 
 class SceneNodes:
     """Nodes of one view and the per-frame pose updates.
+
+    Everything lives under one root node ``prefix``, so a re-fit after a
+    re-reconstruction removes the root and builds a new set at the new scale.
 
     Parameters
     ----------
@@ -101,47 +126,72 @@ class SceneNodes:
         self.result: Result | None = None
         self._chunks: list[Any] = []
         self._shown = 0
+        self._truth_path: Any = None
+        self.root = scene_api.add_frame(prefix, show_axes=False)
         L = layout
         b = L.body
         axes = dict(axes_length=0.9 * b, axes_radius=0.03 * b)
+        fit = self.fit = scene_fit(L)
+        g = fit.grid
+        self.grid = scene_api.add_grid(
+            f"{prefix}/ground", width=g, height=g, plane="xy", cell_size=fit.cell, section_size=fit.section,
+            position=(float(fit.look_at[0]), float(fit.look_at[1]), float(L.floor)),
+            fade_distance=fit.fade, shadow_opacity=0.0,
+        )
+        scene_api.add_frame(f"{prefix}/world", axes_length=0.15 * L.extent, axes_radius=0.004 * L.extent)
+        bar = nice(0.2 * L.extent)
+        o = np.array([L.lo[0], L.lo[1] - 0.15 * L.extent, L.floor])
+        scene_api.add_line_segments(f"{prefix}/scale_bar", np.array([[o, o + [bar, 0, 0]]], np.float32),
+                                    (20, 20, 20), thickness=4.0, thickness_units="screen")
+        scene_api.add_label(f"{prefix}/scale_bar/label", f"scale: {_length(bar)}", position=tuple(o + [bar / 2, 0, 0]),
+                            anchor="top-center", font_screen_scale=0.9)
         self.body = scene_api.add_frame(f"{prefix}/body", **axes)
         self._add_mesh(f"{prefix}/body/mesh", b, QUAT_COLOR)
-        self.vel = scene_api.add_arrows(f"{prefix}/velocity", np.zeros((1, 2, 3)) + [[[0, 0, 0], [0, 0, 1e-6]]],
-                                        VEL, shaft_radius=0.04 * b, head_radius=0.1 * b, head_length=0.25 * b)
-        self.acc = scene_api.add_arrows(f"{prefix}/acceleration", np.zeros((1, 2, 3)) + [[[0, 0, 0], [0, 0, 1e-6]]],
-                                        ACC, shaft_radius=0.04 * b, head_radius=0.1 * b, head_length=0.25 * b)
-        # Classroom: gimbal, quaternion body, Euler-integrated body, side by side along +y.
+        arrow_kw = dict(shaft_radius=0.04 * b, head_radius=0.1 * b, head_length=0.25 * b)
+        self.vel = scene_api.add_arrows(f"{prefix}/velocity", _TINY, VEL, **arrow_kw)
+        self.acc = scene_api.add_arrows(f"{prefix}/acceleration", _TINY, ACC, **arrow_kw)
+        # Reference body on the trajectory: a wireframe box (hidden without a reference position).
+        v, f = scene.box_mesh()
+        self.ref_body = scene_api.add_mesh_simple(
+            f"{prefix}/ref_body", v.astype(np.float32), f, color=TRUTH, wireframe=True,
+            scale=(1.1 * b, 0.66 * b, 0.3 * b), visible=False)
+        # Classroom: gimbal and the quaternion body with the Euler-integrated ghost over it.
         o = L.classroom
         e = L.exhibit
         R = 1.2 * e  # outer ring radius
         self.gimbal_radius = R
-        self.gimbal_root = scene_api.add_frame(f"{prefix}/gimbal", show_axes=False, position=tuple(o))
-        scene_api.add_label(f"{prefix}/gimbal/label", "gimbal (Euler angles)", position=(0, 0, 1.35 * R))
+        self.classroom = scene_api.add_frame(f"{prefix}/classroom", show_axes=False)
+        c = f"{prefix}/classroom"
+        self.gimbal_root = scene_api.add_frame(f"{c}/gimbal", show_axes=False, position=tuple(o))
+        scene_api.add_label(f"{c}/gimbal/label", "gimbal (Euler angles)", position=(0, 0, 1.35 * R))
         self._rings: list[Any] = []
         self._seq: str | None = None
-        s = L.spacing
+        s_ = L.spacing
         ax = dict(axes_length=0.8 * e, axes_radius=0.025 * e)
-        self.quat_body = scene_api.add_frame(f"{prefix}/quat", position=tuple(o + [0, s, 0]), **ax)
-        self._add_mesh(f"{prefix}/quat/mesh", e, QUAT_COLOR)
-        scene_api.add_label(f"{prefix}/quat_label", "quaternion-integrated", position=tuple(o + [0, s, 1.2 * e]))
-        self.euler_body = scene_api.add_frame(f"{prefix}/euler", position=tuple(o + [0, 2 * s, 0]), **ax)
-        self._add_mesh(f"{prefix}/euler/mesh", e, EULER_COLOR, single=True)
-        self.euler_label = scene_api.add_label(f"{prefix}/euler_label", "Euler-integrated",
-                                               position=tuple(o + [0, 2 * s, 1.2 * e]))
-        # Truth ghosts: wireframe boxes at both side-by-side bodies.
-        v, f = scene.box_mesh()
+        self.quat_body = scene_api.add_frame(f"{c}/quat", position=tuple(o + [s_, 0, 0]), **ax)
+        self._add_mesh(f"{c}/quat/mesh", e, QUAT_COLOR)
+        scene_api.add_label(f"{c}/quat_label", "quaternion-integrated (solid)",
+                            position=tuple(o + [s_, 0, 1.25 * e]))
+        self.euler_body = scene_api.add_frame(f"{c}/euler", position=tuple(o + [s_, 0, 0]), show_axes=False)
+        self._add_mesh(f"{c}/euler/mesh", 1.04 * e, EULER_COLOR, single=True, opacity=0.45)
+        self.euler_label = scene_api.add_label(f"{c}/euler_label", "Euler-integrated ghost: running…",
+                                               position=tuple(o + [s_, 0, -0.9 * e]))
         self.truth_nodes = [
-            scene_api.add_mesh_simple(f"{prefix}/truth_{i}", v.astype(np.float32), f, color=(30, 30, 30),
+            scene_api.add_mesh_simple(f"{c}/truth_0", v.astype(np.float32), f, color=TRUTH,
                                       wireframe=True, scale=(1.1 * e, 0.66 * e, 0.3 * e),
-                                      position=tuple(o + [0, k * s, 0]), visible=False)
-            for i, k in enumerate((1, 2))
+                                      position=tuple(o + [s_, 0, 0]), visible=False)
         ]
 
-    def _add_mesh(self, name: str, size: float, color: tuple, single: bool = False) -> None:
+    def remove(self) -> None:
+        """Remove every node of this view (the root and its subtree)."""
+        self.root.remove()
+
+    def _add_mesh(self, name: str, size: float, color: tuple, single: bool = False,
+                  opacity: float | None = None) -> None:
         for i, (v, f, rgb) in enumerate(self.mesh):
             self.api.add_mesh_simple(f"{name}{i}", v, f, color=color if single else rgb, scale=size,
                                      side="double", flat_shading=True, cast_shadow=False,
-                                     receive_shadow=False)  # shadows cost software WebGL frames
+                                     receive_shadow=False, opacity=opacity)  # shadows cost software WebGL frames
 
     # ------------------------------------------------------------------ result-level geometry
     def set_result(self, res: Result) -> None:
@@ -162,17 +212,30 @@ class SceneNodes:
         self._shown = 0
         self.partial = self.api.add_line_segments(f"{p}/travelled/partial", path.segments[:1].astype(np.float32),
                                                   BRIGHT, thickness=3.5, thickness_units="screen")
+        if self._truth_path is not None:
+            self._truth_path.remove()
+            self._truth_path = None
+        if res.truth_path is not None and len(res.truth_path.segments):
+            self._truth_path = self.api.add_line_segments(
+                f"{p}/ref_path", res.truth_path.segments.astype(np.float32), TRUTH, thickness=1.5,
+                thickness_units="screen")
+        self.ref_body.visible = res.truth_p is not None
         self.set_seq(res.settings.seq)
         has_truth = res.truth_q is not None
         for n in self.truth_nodes:
             n.visible = has_truth
+        L = self.layout
+        self.v_floor = _noise_floor(res.velocity[res.path.index])
+        self.a_floor = _noise_floor(res.acceleration[res.path.index])
+        self.arrow_v = L.arrow_v
+        self.arrow_a = L.arrow_a
 
     def set_seq(self, seq: str) -> None:
         """Rebuild the gimbal rings for Euler sequence ``seq`` (nested frames outer → inner)."""
         if seq == self._seq:
             return
         self._seq = seq
-        p = f"{self.prefix}/gimbal"
+        p = f"{self.prefix}/classroom/gimbal"
         R = self.gimbal_radius
         for h in self._rings:
             h.remove()
@@ -218,13 +281,15 @@ class SceneNodes:
         if res is None:
             return
         rec = res.rec
-        L = self.layout
-        pos = rec.position[k]
+        pos = res.position[k]
         q = scene.unit_wxyz(rec.quaternion[k])
         self.body.position = pos
         self.body.wxyz = q
-        self.vel.points = scene.arrow(pos, rec.velocity[k], L.arrow_v).astype(np.float32)
-        self.acc.points = scene.arrow(pos, rec.acceleration[k], L.arrow_a).astype(np.float32)
+        v, a = res.velocity[k], res.acceleration[k]
+        self.vel.visible = bool(np.linalg.norm(v) > self.v_floor)
+        self.acc.visible = bool(np.linalg.norm(a) > self.a_floor)
+        self.vel.points = scene.arrow(pos, v, self.arrow_v).astype(np.float32)
+        self.acc.points = scene.arrow(pos, a, self.arrow_a).astype(np.float32)
         n_full, partial = res.path.travelled(k, pos)
         n_full = min(n_full, len(self._chunks))
         if n_full != self._shown:
@@ -236,9 +301,40 @@ class SceneNodes:
         self.quat_body.wxyz = q
         if res.euler is not None:
             self.euler_body.wxyz = scene.unit_wxyz(res.euler.quaternion[k])
-        if res.truth_q is not None:
+            err = res.euler_error[k] if res.euler_error is not None else np.nan
+            self.euler_label.text = f"Euler-integrated ghost: {np.degrees(err):.3g}° off"
+        if res.truth_q is not None and np.all(np.isfinite(res.truth_q[k])):
             tq = scene.unit_wxyz(res.truth_q[k])
             for n in self.truth_nodes:
                 n.wxyz = tq
+            self.ref_body.wxyz = tq
+        if res.truth_p is not None and np.all(np.isfinite(res.truth_p[k])):
+            self.ref_body.position = res.truth_p[k]
         if gimbal:
             self.set_gimbal(res.angles[k])
+
+
+_TINY = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1e-6]]])
+
+
+def _noise_floor(v: np.ndarray) -> float:
+    """Magnitude under which an arrow is hidden: 2 % of the 95th percentile (a still body shows none)."""
+    m = np.linalg.norm(np.asarray(v, float), axis=1)
+    m = m[np.isfinite(m)]
+    return float(0.02 * np.percentile(m, 95)) + 1e-9 if m.size else 1e-9
+
+
+def _length(x: float) -> str:
+    return f"{x / 1000:g} km" if x >= 1000 else f"{x:g} m" if x >= 1 else f"{x * 1000:g} mm"
+
+
+def scene_fit(layout: scene.Layout, fov_rad: float = np.radians(75.0), aspect: float = 1.5,
+              classroom: bool = True) -> CameraFit:
+    """Camera fit of a layout's whole scene: the path and (optionally) the classroom."""
+    lo, hi = layout.lo.copy(), layout.hi.copy()
+    if classroom:
+        r = 1.5 * layout.exhibit
+        c = layout.classroom
+        lo = np.minimum(lo, c - r)
+        hi = np.maximum(hi, c + [layout.spacing, 0, 0] + r)
+    return fit_camera(lo, hi, fov_rad, aspect, shift=0.3)
