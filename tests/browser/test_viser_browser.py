@@ -93,6 +93,31 @@ def tab(ctx, app):
         page.close()
 
 
+@pytest.fixture(scope="module")
+def shared_tab(ctx, app):
+    """One tumble tab reused by the single-tab tests (opening a tab costs the most on software WebGL)."""
+    with tab(ctx, app) as pv:
+        yield pv
+
+
+@pytest.fixture
+def tumble(shared_tab):
+    """The shared tab reset to a known state: Replay, paused at sample 0, default settings, Gimbal tab."""
+    page, view = shared_tab
+    view.set_playing(False)
+    view.set_mode("Replay")
+    d = view.model.default_settings
+    view.method.value, view.bias.value, view.rest_s.value = d.method, d.bias, d.rest_s
+    if view.result.settings != d:
+        view._settings_changed()
+    view.error = None
+    page.get_by_role("tab", name="Gimbal").click()
+    view.step_size.value = "1"
+    view.seek_index(0)
+    _wait(lambda: view.k == 0 and not view.playing, what="the reset")
+    return page, view
+
+
 def frames(page, n: int = 3) -> None:
     """Wait until the browser has painted ``n`` more animation frames (what was sent is on screen)."""
     page.evaluate("n => new Promise(r => { let k = 0; const f = () => (++k >= n ? r(k) : requestAnimationFrame(f)); requestAnimationFrame(f); })", n)
@@ -142,53 +167,54 @@ def on_screen(view) -> tuple[float, float, float]:
 
 
 # --------------------------------------------------------------------------- basics
-def test_page_loads_with_working_webgl(app, ctx, artifacts):
-    with tab(ctx, app) as (page, view):  # on_client_connect fires only once the browser has WebGL
-        renderer = page.evaluate(
-            """() => { const gl = document.createElement('canvas').getContext('webgl2');
-                       if (!gl) return null;
-                       const ext = gl.getExtension('WEBGL_debug_renderer_info');
-                       return ext ? gl.getParameter(ext.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER); }"""
-        )
-        assert renderer and ("SwiftShader" in renderer or "ANGLE" in renderer), renderer
-        assert "WebGL unavailable" not in page.inner_text("body")  # visible text (the bundle holds the string)
-        frames(page)
-        page.screenshot(path=str(artifacts / "viser_scene.png"))
+def test_page_loads_with_working_webgl(tumble, artifacts):
+    page, view = tumble  # on_client_connect fired: the browser has WebGL
+    renderer = page.evaluate(
+        """() => { const gl = document.createElement('canvas').getContext('webgl2');
+                   if (!gl) return null;
+                   const ext = gl.getExtension('WEBGL_debug_renderer_info');
+                   return ext ? gl.getParameter(ext.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER); }"""
+    )
+    assert renderer and ("SwiftShader" in renderer or "ANGLE" in renderer), renderer
+    assert "WebGL unavailable" not in page.inner_text("body")  # visible text (the bundle holds the string)
+    frames(page)
+    page.screenshot(path=str(artifacts / "viser_scene.png"))
 
 
-def test_play_flips_label_and_advances(app, ctx):
-    with tab(ctx, app) as (page, view):
-        t_start = view.t
-        page.get_by_role("button", name="Play", exact=True).click()
-        _wait(lambda: view.play.label == "Pause" and view.playing, what="label to flip to Pause")
-        _wait(lambda: view.t > t_start + 0.2, what="playback to advance")
-        page.get_by_role("button", name="Pause", exact=True).click()
-        _wait(lambda: view.play.label == "Play" and not view.playing, what="label to flip back")
+def test_play_flips_label_and_advances(tumble):
+    page, view = tumble
+    t_start = view.t
+    page.get_by_role("button", name="Play", exact=True).click()
+    _wait(lambda: view.play.label == "Pause" and view.playing, what="label to flip to Pause")
+    _wait(lambda: view.t > t_start + 0.2, what="playback to advance")
+    page.get_by_role("button", name="Pause", exact=True).click()
+    _wait(lambda: view.play.label == "Play" and not view.playing, what="label to flip back")
 
 
-def test_slider_moves_body_pose(app, ctx):
-    with tab(ctx, app) as (page, view):
-        p0 = np.array(view.nodes.body.position)
-        time_slider = page.get_by_role("slider").first  # "Time (s)" is the first slider in the panel
-        time_slider.focus()
-        time_slider.press("End")  # keyboard, like a user: one round trip to the server
-        _wait(lambda: view.k == len(view.result.time) - 1, what="the slider to move playback")
-        rec = view.result.rec
-        p1 = np.array(view.nodes.body.position)
-        assert np.allclose(p1, rec.position[view.k]) and not np.allclose(p0, p1)  # full-resolution sample
+def test_slider_moves_body_pose(tumble):
+    page, view = tumble
+    p0 = np.array(view.nodes.body.position)
+    time_slider = page.get_by_role("slider").first  # "Time (s)" is the first slider in the panel
+    time_slider.focus()
+    time_slider.press("End")  # keyboard, like a user: one round trip to the server
+    _wait(lambda: view.k == len(view.result.time) - 1, what="the slider to move playback")
+    rec = view.result.rec
+    p1 = np.array(view.nodes.body.position)
+    assert np.allclose(p1, rec.position[view.k]) and not np.allclose(p0, p1)  # full-resolution sample
 
 
-def test_step_buttons_use_the_step_size(app, ctx):
-    with tab(ctx, app) as (page, view):
-        view.step_size.value = "10"
-        page.get_by_role("button", name="forward ▶").click()
-        _wait(lambda: view.k == 10, what="a 10-sample step")
-        page.get_by_role("button", name="◀ back").click()
-        _wait(lambda: view.k == 0, what="back to sample 0")
+def test_step_buttons_use_the_step_size(tumble):
+    page, view = tumble
+    view.step_size.value = "10"
+    page.get_by_role("button", name="forward ▶").click()
+    _wait(lambda: view.k == 10, what="a 10-sample step")
+    page.get_by_role("button", name="◀ back").click()
+    _wait(lambda: view.k == 0, what="back to sample 0")
 
 
-def test_two_tabs_keep_separate_playback(app, ctx):
-    with tab(ctx, app) as (page_a, view_a), tab(ctx, app) as (page_b, view_b):
+def test_two_tabs_keep_separate_playback(app, ctx, tumble):
+    page_a, view_a = tumble
+    with tab(ctx, app) as (page_b, view_b):
         assert view_a is not view_b and view_a.model is view_b.model  # the trial is shared
         page_a.get_by_role("button", name="Play", exact=True).click()
         _wait(lambda: view_a.playing and view_a.t > view_a.t0 + 0.2, what="tab A to play")
@@ -196,88 +222,89 @@ def test_two_tabs_keep_separate_playback(app, ctx):
         assert view_b.play.label == "Play"
 
 
-def test_bad_setting_shows_error_and_keeps_result(app, ctx):
-    with tab(ctx, app) as (page, view):
-        good = view.result
-        page.get_by_role("tab", name="Reconstruction").click()
-        view.bias.value = "rest"  # the tumble never rests: the engine refuses this window
-        view.rest_s.value = 2.0
-        view._settings_changed()
-        assert view.result is good and view.error
-        page.get_by_text("Kept the last good result").wait_for()
+def test_bad_setting_shows_error_and_keeps_result(tumble):
+    page, view = tumble
+    good = view.result
+    page.get_by_role("tab", name="Reconstruction").click()
+    view.bias.value = "rest"  # the tumble never rests: the engine refuses this window
+    view.rest_s.value = 2.0
+    view._settings_changed()
+    assert view.result is good and view.error
+    page.get_by_text("Kept the last good result").wait_for()
 
 
 # --------------------------------------------------------------------------- charts
-def test_charts_draw_curves_for_raw_and_derived_channels(app, ctx, artifacts):
+def test_charts_draw_curves_for_raw_and_derived_channels(tumble, artifacts):
     from strapdown.viz.viser_plots import COLORS
 
-    with tab(ctx, app) as (page, view):
-        page.get_by_role("tab", name="Plots").click()
-        raw, derived = view.charts
-        raw.dropdown.value = "raw: gyro (body)"
-        derived.dropdown.value = "velocity"
-        for title in ("raw: gyro (body)", "velocity"):
-            c = _wait(lambda: (lambda c: c if c and c["count"] > 150 else None)(_chart(page, title, COLORS[0])),
-                      what=f"red curve pixels in the {title!r} chart")
-            assert c["h"] > 50
-        page.screenshot(path=str(artifacts / "viser_plots.png"))
-        # Re-reconstruct (another method): the charts are rebuilt and still draw.
-        view.method.value = "rk4"
-        view._settings_changed()
-        _wait(lambda: view.result.settings.method == "rk4", what="the rk4 result")
-        _wait(lambda: (lambda c: c if c and c["count"] > 150 else None)(_chart(page, "velocity", COLORS[0])),
-              what="curve pixels after the re-reconstruction")
-        # A channel whose tiny values need a display factor still draws (|q| − 1 ~ 1e-16).
-        derived.dropdown.value = "quaternion norm − 1"
-        _wait(lambda: (lambda c: c if c and c["count"] > 50 else None)(_chart(page, "quaternion norm", COLORS[0])),
-              what="curve pixels of |q| − 1")
+    page, view = tumble
+    page.get_by_role("tab", name="Plots").click()
+    raw, derived = view.charts
+    raw.dropdown.value = "raw: gyro (body)"
+    derived.dropdown.value = "velocity"
+    for title in ("raw: gyro (body)", "velocity"):
+        c = _wait(lambda: (lambda c: c if c and c["count"] > 150 else None)(_chart(page, title, COLORS[0])),
+                  what=f"red curve pixels in the {title!r} chart")
+        assert c["h"] > 50
+    page.screenshot(path=str(artifacts / "viser_plots.png"))
+    # Re-reconstruct (another method): the charts are rebuilt and still draw.
+    view.method.value = "rk4"
+    view._settings_changed()
+    _wait(lambda: view.result.settings.method == "rk4", what="the rk4 result")
+    _wait(lambda: (lambda c: c if c and c["count"] > 150 else None)(_chart(page, "velocity", COLORS[0])),
+          what="curve pixels after the re-reconstruction")
+    # A channel whose tiny values need a display factor still draws (|q| − 1 ~ 1e-16).
+    derived.dropdown.value = "quaternion norm − 1"
+    _wait(lambda: (lambda c: c if c and c["count"] > 50 else None)(_chart(page, "quaternion norm", COLORS[0])),
+          what="curve pixels of |q| − 1")
 
 
-def test_chart_marker_moves_with_playback(app, ctx):
+def test_chart_marker_moves_with_playback(tumble):
     from strapdown.viz.viser_plots import COLORS
 
-    with tab(ctx, app) as (page, view):
-        page.get_by_role("tab", name="Plots").click()
-        view.charts[0].dropdown.value = "raw: gyro (body)"
-        t0, t1 = view.t0, view.t1
+    page, view = tumble
+    page.get_by_role("tab", name="Plots").click()
+    view.charts[0].dropdown.value = "raw: gyro (body)"
+    t0, t1 = view.t0, view.t1
 
-        def marker_at(frac):
-            view.seek(t0 + frac * (t1 - t0))
+    def marker_at(frac):
+        view.seek(t0 + frac * (t1 - t0))
 
-            def got():
-                c = _chart(page, "raw: gyro (body)", COLORS[0])
-                if not c or not c.get("marker"):
-                    return None
-                x = float(np.mean(c["marker"]))
-                return x if abs(x - frac) < 0.03 else None
+        def got():
+            c = _chart(page, "raw: gyro (body)", COLORS[0])
+            if not c or not c.get("marker"):
+                return None
+            x = float(np.mean(c["marker"]))
+            return x if abs(x - frac) < 0.03 else None
 
-            return _wait(got, what=f"the time marker at {frac:.0%} of the chart")
+        return _wait(got, what=f"the time marker at {frac:.0%} of the chart")
 
-        assert marker_at(0.25) < marker_at(0.75)
+    assert marker_at(0.25) < marker_at(0.75)
 
 
 # --------------------------------------------------------------------------- gimbal lesson
-def test_gimbal_sandbox_names_the_lost_axis(app, ctx, artifacts):
-    with tab(ctx, app) as (page, view):
-        # Replay at the tumble's gimbal lock (ZYX pitch passes 90° at t = 1.25 s).
-        view.seek(1.25)
-        _wait(lambda: "Gimbal lock" in view.gimbal_md.content, what="the lock warning")
-        page.get_by_text("Gimbal lock near").wait_for()
-        page.get_by_role("button", name="Sandbox", exact=True).click()
-        _wait(lambda: view.mode == "Sandbox", what="sandbox mode")
-        view.set_sandbox(np.radians([10.0, 0.0, 90.0]))
-        page.get_by_role("button", name="Go to gimbal lock").click()
-        _wait(lambda: abs(view.sandbox[1] - np.pi / 2) < 1e-9, what="θ2 = 90°")
-        page.get_by_role("button", name="+x", exact=True).click()
-        _wait(lambda: view.last_delta is not None, what="a body rotation")
-        # At ZYX lock with θ3 = 90° a turn about body +x is a plain +15° of θ3; +y is the axis lost.
-        assert np.allclose(np.degrees(view.last_delta), [0.0, 0.0, 15.0], atol=1e-6)
-        page.get_by_text("its +y axis").wait_for()
-        page.get_by_role("button", name="Turn about the lost axis").wait_for()
-        frames(page)
-        page.screenshot(path=str(artifacts / "viser_sandbox.png"))
-        page.get_by_role("button", name="Replay", exact=True).click()
-        _wait(lambda: view.mode == "Replay", what="replay mode")
+def test_gimbal_sandbox_names_the_lost_axis(tumble, artifacts):
+    page, view = tumble
+    # Replay at the tumble's gimbal lock (ZYX pitch passes 90° at t = 1.25 s).
+    view.seek(1.25)
+    _wait(lambda: "Gimbal lock" in view.gimbal_md.content, what="the lock warning")
+    page.get_by_text("Gimbal lock near").wait_for()
+    page.get_by_role("button", name="Sandbox", exact=True).click()
+    _wait(lambda: view.mode == "Sandbox", what="sandbox mode")
+    view.set_sandbox(np.radians([10.0, 0.0, 90.0]))
+    page.get_by_role("button", name="Go to gimbal lock").click()
+    _wait(lambda: abs(view.sandbox[1] - np.pi / 2) < 1e-9, what="θ2 = 90°")
+    # At ZYX lock with θ3 = 90° the axis lost is body +y ...
+    page.get_by_text("its +y axis").wait_for()
+    page.get_by_role("button", name="Turn about the lost axis").wait_for()
+    # ... while a turn about body +x is a plain +15° of θ3 (not a jump of θ1 and θ3).
+    page.get_by_role("button", name="+x", exact=True).click()
+    _wait(lambda: view.last_delta is not None, what="a body rotation")
+    assert np.allclose(np.degrees(view.last_delta), [0.0, 0.0, 15.0], atol=1e-6)
+    frames(page)
+    page.screenshot(path=str(artifacts / "viser_sandbox.png"))
+    page.get_by_role("button", name="Replay", exact=True).click()
+    _wait(lambda: view.mode == "Replay", what="replay mode")
 
 
 def test_near_lock_lesson_ghost_and_step_size(ctx, artifacts):

@@ -12,11 +12,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .common import from_scenario, load_input
+from .common import add_input_options, from_scenario, load_input, read_options
+from .reconstruct import add_engine_options, engine_kwargs
 
-__all__ = ["register", "demo_input", "run_view", "run_demo"]
+__all__ = ["register", "demo_input", "run_view", "run_demo", "model_options"]
 
 DEMO_RECORDING = "sled.mcap"
+LESSON = "near_lock"  # what `strapdown view` shows without IN: the gimbal-lock lesson
 
 
 def demo_input() -> Any:
@@ -35,11 +37,22 @@ def demo_input() -> Any:
         return from_scenario("sled")
 
 
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number 0…65535, got {text!r}") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 0…65535, got {v}")
+    return v
+
+
 def _add_server_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1",
-                   help="interface to bind (default 127.0.0.1; 0.0.0.0 exposes the viewer to your network)")
-    p.add_argument("--port", type=int, default=8080,
-                   help="port to try first; if busy the next free one is used (the printed URL is right)")
+                   help="interface to bind (default 127.0.0.1: only this machine, and only pages the viewer serves "
+                   "itself may connect; another address, e.g. 0.0.0.0, opens it to your network deliberately)")
+    p.add_argument("--port", type=_port, default=8080,
+                   help="port to try first (0: any free one); if busy the next free one is used (the printed URL is right)")
     p.add_argument("--export", metavar="FILE.viser", default=None,
                    help="write an offline scene recording instead of serving (see docs: ?playbackPath=)")
     p.add_argument("--export-client", metavar="DIR", default=None,
@@ -50,16 +63,34 @@ def register(subparsers: Any) -> None:
     """Add the ``view`` and ``demo`` subcommands."""
     p = subparsers.add_parser("view", help="show a trial in the browser (viser): replay, plots, gimbal lessons",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("input", metavar="IN", help="CSV or MCAP file, or a scenario name (coning, tumble, sled, ...)")
+    p.add_argument("input", metavar="IN", nargs="?", default=LESSON,
+                   help=f"CSV or MCAP file, or a scenario name (coning, tumble, sled, ...; default {LESSON}, "
+                   "the gimbal-lock lesson)")
     _add_server_options(p)
-    p.set_defaults(func=run_view)
+    add_input_options(p)
+    add_engine_options(p)
+    # None = not given: the file's stored reconstruction settings apply then (see model_options).
+    p.set_defaults(func=run_view, method=None, euler_seq=None)
     d = subparsers.add_parser("demo", help="open the built-in sled demo in the browser (no arguments needed)",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_server_options(d)
     d.set_defaults(func=run_demo)
 
 
-def _run(loaded: Any, args: argparse.Namespace) -> int:
+def model_options(args: argparse.Namespace, loaded: Any) -> dict[str, Any]:
+    """:class:`~strapdown.viz.viser_model.Model` options from ``reconstruct``'s input and engine options.
+
+    Only options given on the command line are passed; the file's stored
+    settings (an MCAP written by strapdown) fill in the rest, then the defaults.
+    """
+    init, kw = engine_kwargs(args, loaded)
+    engine = {k: v for k, v in kw.items() if v is not None and v is not False}
+    if getattr(args, "gravity", None) is None and not getattr(args, "no_gravity", False):
+        engine.pop("gravity", None)  # the file's own gravity (Model reads it from meta)
+    return {"initial": init, "engine": engine, "seq": getattr(args, "euler_seq", None)}
+
+
+def _run(loaded: Any, args: argparse.Namespace, options: dict | None = None) -> int:
     if args.export:
         from ..viz.viser_export import export_viser, write_client
 
@@ -67,7 +98,7 @@ def _run(loaded: Any, args: argparse.Namespace) -> int:
         if args.export_client:
             site = write_client(args.export_client)
             out = site / out.name
-        export_viser(loaded, out)
+        export_viser(loaded, out, model_options=options)
         print(f"strapdown: wrote {out}")
         if args.export_client:
             print(f"  open: python -m http.server -d {args.export_client} 8000 --bind 127.0.0.1  then "
@@ -78,7 +109,7 @@ def _run(loaded: Any, args: argparse.Namespace) -> int:
         return 0
     from ..viz.viser_app import serve
 
-    return serve(loaded, host=args.host, port=args.port)
+    return serve(loaded, host=args.host, port=args.port, model_options=options)
 
 
 def _fail(exc: BaseException, what: str) -> int:
@@ -87,13 +118,23 @@ def _fail(exc: BaseException, what: str) -> int:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    """``strapdown view IN``: load, then serve (or export); exit 2 on bad input."""
+    """``strapdown view [IN]``: check the server options, load, then serve (or export); exit 2 on bad input."""
+    if not args.export:
+        from ..viz.viser_guard import check_server_options
+
+        why = check_server_options(args.host, args.port)  # before the (possibly long) load: never a hang
+        if why is not None:
+            print(f"strapdown: error: {why}", file=sys.stderr)
+            return 2
     try:
-        loaded = load_input(args.input)
+        loaded = load_input(args.input, **read_options(args, args.input))
+        if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
+            loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
+        options = model_options(args, loaded)
     except (ValueError, OSError) as exc:  # InputError is a ValueError
         return _fail(exc, f"cannot load {args.input!r}")
     try:
-        return _run(loaded, args)
+        return _run(loaded, args, options)
     except ValueError as exc:  # e.g. the engine rejects the trial's own settings
         return _fail(exc, f"cannot show {args.input!r}")
 

@@ -66,7 +66,8 @@ def decimate_indices(n: int, max_points: int) -> np.ndarray:
 
 def sample_index(time: np.ndarray, t: float) -> int:
     """Index of the last sample at or before ``t`` (s), clipped to the trial."""
-    k = int(np.searchsorted(time, t, side="right")) - 1
+    # A relative tolerance: t = 0.6 must show the sample stamped 6 × 0.1 = 0.6000000000000001.
+    k = int(np.searchsorted(time, t + 1e-9 * max(1.0, abs(t)), side="right")) - 1
     return min(max(k, 0), len(time) - 1)
 
 

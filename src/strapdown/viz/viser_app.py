@@ -14,6 +14,7 @@ import threading
 import time
 from typing import Any
 
+from .viser_guard import check_server_options, guard_viser, open_warning
 from .viser_model import Model
 from .viser_nodes import add_shared_scene, body_mesh
 from .viser_panel import ClientView
@@ -48,7 +49,8 @@ class ViserApp:
         self.fps = fps
         self.views: dict[int, ClientView] = {}
         self._views_lock = threading.Lock()
-        self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        with guard_viser(host):  # Origin/Host checked in the websocket handshake (DNS rebinding, foreign pages)
+            self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
         add_shared_scene(self.server.scene)
         self._stop = threading.Event()
@@ -129,8 +131,14 @@ def _mesh_for(choice: str, loaded: Any) -> str:
     return "head" if any("sled" in n for n in names) else "sensor_box"
 
 
-def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print) -> int:
-    """Run the app until Ctrl-C or SIGTERM; return the exit code (0)."""
+def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print,
+          model_options: dict | None = None) -> int:
+    """Run the app until Ctrl-C or SIGTERM; return the exit code (0, or 2 when it cannot serve).
+
+    Host and port are checked before anything starts (one line on stderr, exit 2);
+    ``model_options`` go to :class:`~strapdown.viz.viser_model.Model` (initial
+    state, engine options, Euler sequence from the command line).
+    """
     import signal
 
     done = threading.Event()
@@ -138,10 +146,23 @@ def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=pr
     def on_signal(signum, _frame):  # noqa: ANN001 - signal handler signature
         done.set()
 
+    import sys
+
+    why = check_server_options(host, port)
+    if why is not None:
+        print(f"strapdown: error: {why}", file=sys.stderr)
+        return 2
+    warn = open_warning(host)
+    if warn:
+        print(warn, file=sys.stderr)
     # Installed before the URL is printed: whoever reads the URL may signal at once.
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
-    app = ViserApp(loaded, host=host, port=port)
+    try:
+        app = ViserApp(loaded, host=host, port=port, model_options=model_options)
+    except OSError as exc:
+        print(f"strapdown: error: cannot serve on {host}:{port}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     print_fn(f"strapdown: showing {app.model.name} at {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while not done.wait(0.5):

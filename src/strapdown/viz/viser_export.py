@@ -31,7 +31,7 @@ __all__ = ["export_viser", "write_client"]
 
 
 def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames: int = 3000,
-                 mesh: str = "sensor_box") -> Path:
+                 mesh: str = "sensor_box", model_options: dict | None = None) -> Path:
     """Record the default reconstruction's replay to a ``.viser`` file.
 
     Parameters
@@ -51,7 +51,7 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
     """
     import viser
 
-    model = Model(loaded)
+    model = Model(loaded, **(model_options or {}))
     res = model.result(model.default_settings)
     # Port 0 asks the OS for any free port: nothing connects, we only record.
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)

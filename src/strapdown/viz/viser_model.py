@@ -21,7 +21,8 @@ from .. import quaternion as quat
 from ..trial import InputError
 from . import scene
 
-__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options"]
+__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
+           "Reference", "reference_from_columns", "align_reference"]
 
 METHODS = ("magnus4", "rk4", "becker")
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
@@ -223,6 +224,78 @@ def stored_engine_options(loaded: Any) -> dict[str, Any]:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """An orientation/position reference read from CSV columns (NaN where it is missing).
+
+    Attributes
+    ----------
+    time : (N,) s
+    quaternion : (N, 4) wxyz or None
+        Body → reference frame.
+    position : (N, 3) m or None
+    source : str
+        The column names it came from.
+    """
+
+    time: np.ndarray
+    quaternion: np.ndarray | None
+    position: np.ndarray | None
+    source: str
+
+
+REFERENCE_PREFIXES = ("ref_", "opt_")  # strapdown's own names, and BROAD's optical (OptiTrack) columns
+
+
+def reference_from_columns(loaded: Any) -> Reference | None:
+    """A :class:`Reference` from a CSV's extra columns ``ref_qw…ref_qz`` / ``ref_px…ref_pz`` (or ``opt_…``).
+
+    The CSV reader keeps columns that are not channels in
+    ``meta["extra_columns"]``; this picks the first prefix that has all four
+    quaternion or all three position columns.
+    """
+    cols = (getattr(loaded, "meta", {}) or {}).get("extra_columns") or {}
+    if not isinstance(cols, dict):
+        return None
+    n = loaded.trial.n
+    for pre in REFERENCE_PREFIXES:
+        qn = [f"{pre}q{c}" for c in "wxyz"]
+        pn = [f"{pre}p{c}" for c in "xyz"]
+        q = np.stack([np.asarray(cols[k], float) for k in qn], 1) if all(k in cols for k in qn) else None
+        p = np.stack([np.asarray(cols[k], float) for k in pn], 1) if all(k in cols for k in pn) else None
+        if q is not None and q.shape[0] != n or p is not None and p.shape[0] != n:
+            continue
+        if q is not None or p is not None:
+            names = [k for k in qn + pn if k in cols]
+            return Reference(np.asarray(loaded.trial.time, float), q, p, ", ".join(names))
+    return None
+
+
+def align_reference(q_ref: np.ndarray | None, p_ref: np.ndarray | None, q_rec: np.ndarray,
+                    p_rec: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Express a reference in the reconstruction's frame, matched at the first sample where it is finite.
+
+    ``A = q_rec[i₀] ⊗ q_ref[i₀]⁻¹``; ``q' = A ⊗ q_ref``, ``p' = A (p_ref − p_ref[i₀]) A⁻¹ + p_rec[i₀]``
+    (a measured reference lives in its own lab frame; the integration starts
+    from the given initial state).  Without a reference quaternion only the
+    position offset is matched.
+    """
+    a = np.array([1.0, 0.0, 0.0, 0.0])
+    if q_ref is not None:
+        ok = np.flatnonzero(np.all(np.isfinite(q_ref), axis=1))
+        if ok.size:
+            i0 = int(ok[0])
+            a = quat.multiply(quat.normalize(q_rec[i0]), quat.conjugate(quat.normalize(q_ref[i0])))
+            n = np.linalg.norm(q_ref, axis=1, keepdims=True)  # NaN rows (occlusion) stay NaN
+            q_ref = quat.multiply(np.broadcast_to(a, q_ref.shape), q_ref / n)
+    if p_ref is not None:
+        ok = np.flatnonzero(np.all(np.isfinite(p_ref), axis=1))
+        if ok.size:
+            i0 = int(ok[0])
+            p_ref = quat.rotate(np.broadcast_to(a, (len(p_ref), 4)), p_ref - p_ref[i0]) + p_rec[i0]
+    return q_ref, p_ref
+
+
 class Model:
     """The loaded trial and its cached reconstructions (thread-safe).
 
@@ -264,6 +337,11 @@ class Model:
         self.trial = loaded.trial
         self.initial = initial if initial is not None else loaded.initial
         self.truth = loaded.truth
+        self.reference_kind = "truth" if loaded.truth is not None else None
+        if self.truth is None:
+            ref = reference_from_columns(loaded)
+            if ref is not None:
+                self.truth, self.reference_kind = ref, f"reference ({ref.source})"
         self._reconstruct = reconstruct
         self._integrate_euler = integrate_euler
         self.max_points = max_points
@@ -352,6 +430,8 @@ class Model:
         res = Result(s, rec, angles, lock, scene.display_path(np.zeros((1, 3))))
         res.path = scene.display_path(res.position, self.max_points)
         truth_q, truth_p = self._truth_for(rec, int(s.step))
+        if isinstance(self.truth, Reference):
+            truth_q, truth_p = align_reference(truth_q, truth_p, rec.quaternion, rec.position)
         if truth_q is not None:
             res.truth_q = truth_q
             ok = np.all(np.isfinite(truth_q), axis=1)
