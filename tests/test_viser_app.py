@@ -191,3 +191,144 @@ def test_busy_port_moves_and_url_says_so():
             assert app.server.get_host() == "127.0.0.1"
         finally:
             app.stop()
+
+
+# --------------------------------------------------------------------------- server options and origin check
+@pytest.mark.parametrize("opts, says", [
+    (["--port", "99999"], "0…65535"),
+    (["--port", "-1"], "0…65535"),
+    (["--host", "999.1.1.1"], "999.1.1.1"),
+    (["--host", "example.invalid"], "example.invalid"),
+])
+def test_bad_port_or_host_exits_2_with_one_line_before_starting(opts, says):
+    t = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "strapdown.commands.view", "view", "tumble", *opts],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stdout == ""
+    lines = [ln for ln in proc.stderr.splitlines() if not ln.startswith(("usage:", " "))]
+    assert len(lines) == 1 and says in lines[0] and "Traceback" not in proc.stderr
+    assert time.monotonic() - t < 30  # no hang
+
+
+def test_open_host_warns_and_loopback_is_guarded():
+    from strapdown.viz.viser_guard import allowed_hosts, open_warning
+
+    assert "every network interface" in open_warning("0.0.0.0") and open_warning("127.0.0.1") is None
+    assert allowed_hosts("0.0.0.0") is None and "localhost" in allowed_hosts("127.0.0.1")
+
+
+@pytest.fixture(scope="module")
+def guarded_app():
+    from strapdown.viz.viser_app import ViserApp
+
+    app = ViserApp(_loaded("coning"), port=0)
+    yield app
+    app.stop()
+
+
+def _ws(app, origin=None, name="127.0.0.1"):
+    """A real websocket client; ``name`` is the host name in the URI (so in the Host header), always to 127.0.0.1."""
+    import viser
+    from websockets.sync.client import connect
+
+    sock = socket.create_connection(("127.0.0.1", app.port), timeout=30)
+    return connect(f"ws://{name}:{app.port}", sock=sock, origin=origin, open_timeout=30,
+                   subprotocols=[f"viser-v{viser.__version__}"], compression=None, max_size=None)
+
+
+def test_websocket_refuses_a_foreign_origin(guarded_app):
+    from websockets.exceptions import InvalidStatus
+
+    for origin in ("http://evil.example", f"http://127.0.0.1:{guarded_app.port + 1}", "null"):
+        with pytest.raises(InvalidStatus) as err:
+            _ws(guarded_app, origin=origin)
+        assert err.value.response.status_code == 403 and b"foreign Origin" in err.value.response.body
+
+
+def test_websocket_refuses_a_rebound_host(guarded_app):
+    from websockets.exceptions import InvalidStatus
+
+    with pytest.raises(InvalidStatus) as err:
+        _ws(guarded_app, name="rebound.example")
+    assert err.value.response.status_code == 403 and b"unexpected Host" in err.value.response.body
+    import http.client
+
+    c = http.client.HTTPConnection("127.0.0.1", guarded_app.port, timeout=30)
+    c.request("GET", "/", headers={"Host": f"rebound.example:{guarded_app.port}"})
+    assert c.getresponse().status == 403  # the page itself too (DNS rebinding reads it)
+
+
+def test_websocket_accepts_its_own_origin_and_sends_scene_data(guarded_app):
+    with _ws(guarded_app, origin=f"http://127.0.0.1:{guarded_app.port}") as ws:
+        assert len(ws.recv(timeout=30)) > 0
+    with _ws(guarded_app, origin=f"http://localhost:{guarded_app.port}", name="localhost") as ws:
+        assert len(ws.recv(timeout=30)) > 0
+
+
+# --------------------------------------------------------------------------- view takes reconstruct's options
+def _turn_csv(path):
+    """The README's worked example: flat, turning about z at 9 deg/s for 1 s, accel in g."""
+    n = 101
+    t = np.arange(n) / 100.0
+    rows = ["time,gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z"] + [f"{x:.2f},0,0,9,0,0,1" for x in t]
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def _view_args(*argv):
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    view_cmd.register(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["view", *argv])
+
+
+def test_view_reads_units_and_engine_options_like_reconstruct(tmp_path):
+    from strapdown.commands.common import load_input, read_options
+
+    csv = str(_turn_csv(tmp_path / "turn.csv"))
+    args = _view_args(csv, "--units", "accel=g,gyro=deg/s", "--method", "rk4", "--euler-seq", "ZXZ",
+                      "--q0", "1 0 0 0", "--p0", "1 2 3")
+    loaded = load_input(csv, **read_options(args, csv))
+    m = Model(loaded, **view_cmd.model_options(args, loaded))
+    s = m.default_settings
+    assert (s.method, s.seq) == ("rk4", "ZXZ")
+    res = m.result(s)
+    # Yaw 9° after 1 s, exactly zero velocity, position held at p0 (C f_b + g = 0).
+    assert np.degrees(res.rec.euler("ZYX")[-1]) == pytest.approx([9.0, 0.0, 0.0], abs=1e-9)
+    assert np.abs(res.rec.velocity).max() < 1e-12 and res.rec.position[-1] == pytest.approx([1, 2, 3], abs=1e-12)
+
+
+def test_view_engine_options_reach_the_reconstruction(tmp_path):
+    from strapdown.commands.common import load_input
+
+    sc = from_scenario("coning")
+    args = _view_args("coning", "--gyro-bias", "0.01 0 0", "--start", "0.5")
+    m = Model(sc, **view_cmd.model_options(args, sc))
+    s = m.default_settings
+    assert s.bias == "given" and s.start_s == 0.5
+    got = m.result(s).rec
+    want = sd.reconstruct(sc.trial, sc.initial, gravity=sc.meta["gravity_m_s2"], gyro_bias=(0.01, 0, 0), start=0.5)
+    assert np.array_equal(got.quaternion, want.quaternion) and np.array_equal(got.position, want.position)
+    assert load_input("coning").trial.n == sc.trial.n
+
+
+def test_mcap_stored_settings_apply_by_default(tmp_path):
+    from strapdown.io import read
+
+    out = tmp_path / "c.mcap"
+    csv = str(_turn_csv(tmp_path / "turn.csv"))
+    rc = subprocess.run([sys.executable, "-m", "strapdown.cli", "reconstruct", csv, "--units", "accel=g,gyro=deg/s",
+                         "--method", "becker",
+                         "--gyro-bias", "0.01 0 0", "--start", "0.5", "-q", "-o", str(out)],
+                        capture_output=True, text=True, timeout=120)
+    assert rc.returncode == 0, rc.stderr
+    loaded = read(out)
+    args = _view_args(str(out))
+    m = Model(loaded, **view_cmd.model_options(args, loaded))
+    s = m.default_settings
+    # The method comes from the file; bias and start are already applied to the stored trial (not twice).
+    assert (s.method, s.bias, s.start_s) == ("becker", "off", None) and loaded.trial.time[0] == 0.5
+    got = m.result(s).rec
+    assert np.allclose(got.quaternion, loaded.derived["quaternion"], rtol=0, atol=1e-12)
+    assert np.allclose(got.position, loaded.derived["position"], rtol=0, atol=1e-12)

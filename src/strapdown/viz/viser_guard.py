@@ -119,11 +119,18 @@ def request_allowed(headers: Any, allowed: frozenset[str] | None) -> str | None:
     """
     if allowed is None:
         return None
-    host = headers.get("Host") or ""
+    hosts = headers.get_all("Host") if hasattr(headers, "get_all") else [headers.get("Host") or ""]
+    if len(hosts) != 1:
+        return f"unexpected Host {', '.join(hosts) or '(none)'}"
+    host = hosts[0]
     name, port = _split_host(host)
     if name not in allowed:
         return f"unexpected Host {host}"
-    origin = headers.get("Origin")
+    origins = headers.get_all("Origin") if hasattr(headers, "get_all") else [headers.get("Origin")]
+    origins = [o for o in origins if o is not None]
+    if len(origins) > 1:
+        return f"foreign Origin {', '.join(origins)}"
+    origin = origins[0] if origins else None
     if origin is None:
         return None  # not a browser page (scripts, tests on this machine)
     o = urlparse(origin)

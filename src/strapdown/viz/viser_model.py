@@ -204,23 +204,21 @@ def _every(trial: Any, step: int) -> Any:
 def stored_engine_options(loaded: Any) -> dict[str, Any]:
     """Reconstruction settings stored in a file (strapdown's MCAP), as ``reconstruct()`` keywords.
 
-    Only what the file says; an empty dict for CSVs, scenarios and foreign files.
+    Only the method and the derivative window: what a written file stores as
+    its trial is already the processed one (gyro bias removed, cut at the start
+    time) and its initial state is the one used (levelled, if it was), so
+    applying ``gyro_bias``/``start``/``level_from_rest`` again would do them
+    twice.  Gravity and the Euler sequence come from ``meta`` as before.
+    An empty dict for CSVs, scenarios and foreign files.
     """
     meta = dict(getattr(loaded, "meta", {}) or {})
-    rec = ((meta.get("records") or {}).get("reconstruction") or {}) if isinstance(meta.get("records"), dict) else {}
-    st = dict(rec.get("settings") or {})
+    records = meta.get("records") if isinstance(meta.get("records"), dict) else {}
+    st = dict(((records or {}).get("reconstruction") or {}).get("settings") or {})
     out: dict[str, Any] = {}
     if meta.get("method") in METHODS:
         out["method"] = meta["method"]
-    for key, name in (("gyro_bias", "gyro_bias"), ("level_from_rest", "level_from_rest"),
-                      ("start_s", "start"), ("alpha_window_s", "alpha_window")):
-        if st.get(key) not in (None, False):
-            out[name] = st[key]
-    r = st.get("rest")
-    if r is not None:
-        out["rest"] = tuple(r) if isinstance(r, (list, tuple)) else r
-    if isinstance(out.get("gyro_bias"), list):
-        out["gyro_bias"] = tuple(float(x) for x in out["gyro_bias"])
+    if st.get("alpha_window_s") is not None:
+        out["alpha_window"] = float(st["alpha_window_s"])
     return out
 
 
