@@ -363,8 +363,8 @@ def sled(
 def near_lock(
     rate_hz: float = 100.0,
     duration_s: float = 2.0,
-    miss_deg: float = 1.0,
-    pitch_rate: float = 8.0,
+    miss_deg: float = 1.5,
+    pitch_rate: float = 10.0,
     yaw_rate: float = 0.3,
     radius_m: float = 0.5,
     period_s: float = 8.0,
@@ -386,14 +386,16 @@ def near_lock(
     body ``ω_b = Cᵀ ω_i`` and ``α_b = Cᵀ α_i`` (the transport term ω_b × ω_b
     vanishes).  Position: the tumble's horizontal circle at 1 m height.
 
-    With the defaults (100 Hz, 8 rad/s, δ = 1°) fixed-step RK4 Euler-angle
-    integration ends ≈ 32° wrong while the quaternion path stays within 1e-5°.
+    With the defaults (100 Hz, 10 rad/s, δ = 1.5°) fixed-step RK4 Euler-angle
+    integration is up to ≈ 35° wrong while the quaternion path stays within
+    1e-5°; at every 2nd, 4th, 8th sample the Euler error grows (≈ 59°, 71°,
+    102°) while the quaternion error stays under a degree.
 
     Examples
     --------
     >>> sc = near_lock()
-    >>> round(float(np.degrees(np.arcsin(np.cos(np.radians(1.0))))), 6)
-    89.0
+    >>> round(float(np.degrees(np.arcsin(np.cos(np.radians(sc.params["miss_deg"]))))), 6)
+    88.5
     """
     t = _time(rate_hz, duration_s)
     d = math.radians(miss_deg)

@@ -194,7 +194,7 @@ def test_play_flips_label_and_advances(tumble):
 def test_slider_moves_body_pose(tumble):
     page, view = tumble
     p0 = np.array(view.nodes.body.position)
-    time_slider = page.get_by_role("slider").first  # "Time (s)" is the first slider in the panel
+    time_slider = page.get_by_role("slider", name="Time (s)")  # every slider has an accessible name
     time_slider.focus()
     time_slider.press("End")  # keyboard, like a user: one round trip to the server
     _wait(lambda: view.k == len(view.result.time) - 1, what="the slider to move playback")

@@ -337,4 +337,4 @@ def scene_fit(layout: scene.Layout, fov_rad: float = np.radians(75.0), aspect: f
         c = layout.classroom
         lo = np.minimum(lo, c - r)
         hi = np.maximum(hi, c + [layout.spacing, 0, 0] + r)
-    return fit_camera(lo, hi, fov_rad, aspect, shift=0.3)
+    return fit_camera(lo, hi, fov_rad, aspect, shift=0.35)

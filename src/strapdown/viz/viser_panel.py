@@ -33,8 +33,23 @@ ROTATE_STEP_DEG = 15.0
 PANEL_HZ = 10.0  # numeric panel refresh while playing (why: text re-layout is the browser's cost)
 PLOT_HZ = 4.0  # chart marker refresh while playing (each refresh re-sends ~1500 points per series)
 PRESETS = ("ZYX near lock", "ZXZ (proper Euler)")
-LESSON_STEPS = ("1", "2", "5", "10")
+LESSON_STEPS = ("1", "2", "4", "8")
 REMEDIES = ("gyro bias from rest", "level from rest", "attitude only")
+
+# viser 1.1 renders each slider thumb with aria-label="" and its number box with no label, although the
+# row's <label for=…> names the slider: copy that name onto both so screen readers (and Playwright's
+# get_by_role("slider", name=…)) find them.  viser offers no hook for attributes and inserts HTML with
+# innerHTML (no <script>); an image that fails to decode runs the snippet once, and a MutationObserver
+# keeps it applied to sliders added later.  Runs on this page only, touches nothing but aria-label.
+A11Y_SNIPPET = (
+    "<img alt='' style='display:none' src='data:image/gif;base64,AA==' onerror=\"(function(){"
+    "function name(){document.querySelectorAll('.mantine-Slider-root').forEach(function(r){"
+    "var l=document.querySelector('label[for=\\''+r.id+'\\']');if(!l)return;var t=l.textContent;"
+    "var th=r.querySelector('[role=slider]');if(th&&th.getAttribute('aria-label')!==t)th.setAttribute('aria-label',t);"
+    "var box=r.parentElement&&r.parentElement.querySelector('input[inputmode]');"
+    "if(box&&box.getAttribute('aria-label')!==t+' value')box.setAttribute('aria-label',t+' value');});}"
+    "name();new MutationObserver(name).observe(document.body,{subtree:true,childList:true});})()\">"
+)
 
 
 def _fmt(v: np.ndarray, digits: int = 4) -> str:
@@ -115,6 +130,7 @@ class ClientView:
         gui.add_markdown(
             f"**strapdown** · `{m.name}` · {tr.n:,} samples · {tr.duration:.3f} s · {tr.rate_hz:.1f} Hz"
         )
+        gui.add_html(A11Y_SNIPPET)
         self.drift_md = gui.add_markdown("", visible=False)
         self.remedy = gui.add_button_group("Remedy", REMEDIES, visible=False)
         with gui.add_folder("Playback"):
@@ -328,7 +344,7 @@ class ClientView:
         lo = L.classroom - r
         hi = L.classroom + [L.spacing, 0, 0] + r
         fov, aspect = self._camera_shape()
-        fit = vs.fit_camera(lo, hi, fov, aspect)
+        fit = vs.fit_camera(lo, hi, fov, aspect, shift=0.35)
         far = max(fit.far, getattr(self, "camera_fit", fit).far)
         self._set_camera(fit.position, fit.look_at, fit.near, far)
 
@@ -451,7 +467,7 @@ class ClientView:
             mx = np.nanmax(r.euler_error[: k + 1])
             lines.append(f"Euler-integrated ghost vs {ref}: **{_deg(r.euler_error[k])}** (max so far {_deg(mx)})")
             if r.euler.singular[: k + 1].any():
-                lines.append("The Euler integration passed within 1° of lock (flagged singular).")
+                lines.append("The Euler-integrated angles came within 1° of lock (flagged singular).")
         elif r.euler_failed:
             lines.append(f"Euler integration failed: `{html.escape(r.euler_failed)}`")
         else:
