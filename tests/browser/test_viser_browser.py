@@ -52,7 +52,7 @@ def app():
 def ctx(chromium_path):
     with playwright_sync.sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
         c = p.chromium.launch_persistent_context(
-            profile, executable_path=chromium_path, headless=False, args=ARGS, viewport={"width": 1400, "height": 900}
+            profile, executable_path=chromium_path, headless=False, args=ARGS, viewport={"width": 1200, "height": 780}
         )
         c.set_default_timeout(T * 1000)
 

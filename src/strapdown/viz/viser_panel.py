@@ -56,6 +56,13 @@ def _fmt(v: np.ndarray, digits: int = 4) -> str:
     return "[" + ", ".join(f"{x: .{digits}f}" for x in np.atleast_1d(v)) + "]"
 
 
+def _nanmax(a: np.ndarray) -> float:
+    """Largest finite value, NaN when there is none (a reference occluded so far), without a warning."""
+    a = np.asarray(a, float)
+    fin = a[np.isfinite(a)]
+    return float(fin.max()) if fin.size else float("nan")
+
+
 def _deg(x: float) -> str:
     return "—" if not np.isfinite(x) else f"{np.degrees(x):.3g}°"
 
@@ -464,7 +471,7 @@ class ClientView:
         lines = [f"{seq}: θ = {_fmt(np.degrees(r.angles[k]), 2)}°", self._lock_sentence(float(r.lock[k]), seq)]
         ref = "truth" if r.truth_q is not None else "the quaternion path"
         if r.euler is not None and r.euler_error is not None:
-            mx = np.nanmax(r.euler_error[: k + 1])
+            mx = _nanmax(r.euler_error[: k + 1])
             lines.append(f"Euler-integrated ghost vs {ref}: **{_deg(r.euler_error[k])}** (max so far {_deg(mx)})")
             if r.euler.singular[: k + 1].any():
                 lines.append("The Euler-integrated angles came within 1° of lock (flagged singular).")
@@ -474,7 +481,7 @@ class ClientView:
             lines.append("Euler integration running…")
         if r.err_quat is not None:
             lines.append(f"Quaternion body vs truth: **{_deg(r.err_quat[k])}** "
-                         f"(max so far {_deg(np.nanmax(r.err_quat[: k + 1]))})")
+                         f"(max so far {_deg(_nanmax(r.err_quat[: k + 1]))})")
         if r.err_pos is not None:
             lines.append(f"Position vs reference: **{r.err_pos[k]:.3g} m**")
         return "  \n".join(lines)
@@ -486,9 +493,9 @@ class ClientView:
         if r.euler is None or r.euler_error is None:
             return f"Step {s.step} sample(s) = {dt * 1e3:.3g} ms: Euler integration running…"
         qe = r.err_quat if r.err_quat is not None else None
-        q_txt = f"quaternion path **{_deg(float(np.nanmax(qe)))}**" if qe is not None else "quaternion path (reference)"
+        q_txt = f"quaternion path **{_deg(float(_nanmax(qe)))}**" if qe is not None else "quaternion path (reference)"
         return (f"Step **{s.step}** sample(s) = {dt * 1e3:.3g} ms ({s.seq}): max error Euler-integrated "
-                f"**{_deg(float(np.nanmax(r.euler_error)))}**, {q_txt}. Larger steps: the Euler error grows, "
+                f"**{_deg(float(_nanmax(r.euler_error)))}**, {q_txt}. Larger steps: the Euler error grows, "
                 "the quaternion error stays put.")
 
     def _sandbox_text(self) -> str:
