@@ -41,8 +41,11 @@ def test_bad_input_exits_2_with_a_message_naming_the_problem(tmp_path, capsys):
 
 
 def test_unknown_input_lists_the_scenarios(capsys):
+    from strapdown.scenarios import NAMES
+
     assert main(["reconstruct", "no_such_thing"]) == 2
-    assert "not a scenario name (scenarios: coning, sculling, tumble, sled)" in capsys.readouterr().err
+    assert f"not a scenario name (scenarios: {', '.join(NAMES)})" in capsys.readouterr().err
+    assert NAMES[:4] == ("coning", "sculling", "tumble", "sled")  # scenarios are appended, never reordered
 
 
 def test_console_script_is_installed():
