@@ -49,6 +49,7 @@ class ViserApp:
         self.fps = fps
         self.views: dict[int, ClientView] = {}
         self._views_lock = threading.Lock()
+        self._reported: set[int] = set()  # tabs whose failing frame was already reported
         with guard_viser(host):  # Origin/Host checked in the websocket handshake (DNS rebinding, foreign pages)
             self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
@@ -98,8 +99,8 @@ class ViserApp:
 
         with self._views_lock:
             alive = view in self.views.values()
-        if alive and not getattr(view, "_tick_error_reported", False):
-            view._tick_error_reported = True
+        if alive and id(view) not in self._reported:
+            self._reported.add(id(view))
             print(f"strapdown: viewer frame failed for one tab: {type(exc).__name__}: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ lifecycle

@@ -56,8 +56,9 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
     # Port 0 asks the OS for any free port: nothing connects, we only record.
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        add_shared_scene(server.scene, model.layout)
-        nodes = SceneNodes(server.scene, model.layout, body_mesh(mesh), prefix="/view")
+        add_shared_scene(server.scene)
+        assert res.layout is not None  # Model._run sets it
+        nodes = SceneNodes(server.scene, res.layout, body_mesh(mesh), prefix="/view")
         nodes.set_result(res)
         # The Euler-integrated body in the recording too (synchronously: export is offline).
         done = []

@@ -162,8 +162,8 @@ def guard_viser(host: str) -> Iterator[None]:
             kwargs["process_request"] = _compose(allowed, kwargs.get("process_request"))
             return original(*args, **kwargs)
 
-        ws_server.serve = serve  # type: ignore[assignment]
+        setattr(ws_server, "serve", serve)
         try:
             yield
         finally:
-            ws_server.serve = original  # type: ignore[assignment]
+            setattr(ws_server, "serve", original)

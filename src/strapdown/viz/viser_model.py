@@ -498,7 +498,7 @@ class Model:
             try:
                 # The quaternion path's own trial (sliced at the start, bias removed) and start state (levelled).
                 trial, init = res.rec.trial, res.rec.initial
-                kw = {"alpha_window": self.alpha_window}
+                kw: dict[str, Any] = {"alpha_window": self.alpha_window}
                 if self._euler_in_process and trial.n > 20_000:
                     eul = self._process_pool().submit(self._integrate_euler, trial, init, seq=s.seq, **kw).result()
                 else:

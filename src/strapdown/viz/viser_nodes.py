@@ -29,7 +29,7 @@ EULER_COLOR = (240, 120, 90)
 TRUTH = (40, 40, 40)
 
 
-def body_mesh(name: str = "sensor_box") -> list[tuple[np.ndarray, np.ndarray, tuple[int, int, int]]]:
+def body_mesh(name: str = "sensor_box") -> list[tuple[np.ndarray, np.ndarray, tuple[int, ...]]]:
     """Body mesh split by colour, scaled to unit length: ``[(vertices, faces, rgb), …]``.
 
     Uses :func:`strapdown.viz.assets.load_mesh` (body axes: x forward, y left,
@@ -140,7 +140,8 @@ class SceneNodes:
         )
         scene_api.add_frame(f"{prefix}/world", axes_length=0.15 * L.extent, axes_radius=0.004 * L.extent)
         bar = nice(0.2 * L.extent)
-        o = np.array([L.lo[0], L.lo[1] - 0.15 * L.extent, L.floor])
+        lo = L.lo if L.lo is not None else L.center
+        o = np.array([lo[0], lo[1] - 0.15 * L.extent, L.floor])
         scene_api.add_line_segments(f"{prefix}/scale_bar", np.array([[o, o + [bar, 0, 0]]], np.float32),
                                     (20, 20, 20), thickness=4.0, thickness_units="screen")
         scene_api.add_label(f"{prefix}/scale_bar/label", f"scale: {_length(bar)}", position=tuple(o + [bar / 2, 0, 0]),
@@ -331,7 +332,8 @@ def _length(x: float) -> str:
 def scene_fit(layout: scene.Layout, fov_rad: float = np.radians(75.0), aspect: float = 1.5,
               classroom: bool = True) -> CameraFit:
     """Camera fit of a layout's whole scene: the path and (optionally) the classroom."""
-    lo, hi = layout.lo.copy(), layout.hi.copy()
+    lo = np.array(layout.lo if layout.lo is not None else layout.center, float)
+    hi = np.array(layout.hi if layout.hi is not None else layout.center, float)
     if classroom:
         r = 1.5 * layout.exhibit
         c = layout.classroom

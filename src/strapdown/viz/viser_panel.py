@@ -312,6 +312,7 @@ class ClientView:
     # ------------------------------------------------------------------ scene and camera
     def _new_nodes(self, res: Result) -> SceneNodes:
         self._gen += 1
+        assert res.layout is not None  # Model._run sets it
         nodes = SceneNodes(self.client.scene, res.layout, self.mesh, prefix=f"/view{self._gen}")
         nodes.set_result(res)
         nodes.classroom.visible = bool(self.show_classroom.value)
@@ -337,6 +338,7 @@ class ClientView:
     def fit_camera(self) -> vs.CameraFit:
         """Aim the camera so the path (and the classroom, if shown) fills the view; set near/far to fit."""
         fov, aspect = self._camera_shape()
+        assert self.result.layout is not None
         fit = scene_fit(self.result.layout, fov, aspect, classroom=bool(self.show_classroom.value))
         with self.client.atomic():
             self._set_camera(fit.position, fit.look_at, fit.near, fit.far)
@@ -347,9 +349,10 @@ class ClientView:
     def focus_gimbal(self) -> None:
         """Camera on the gimbal and the quaternion body beside it."""
         L = self.result.layout
+        assert L is not None
         r = 1.5 * L.exhibit
         lo = L.classroom - r
-        hi = L.classroom + [L.spacing, 0, 0] + r
+        hi = L.classroom + np.array([L.spacing, 0.0, 0.0]) + r
         fov, aspect = self._camera_shape()
         fit = vs.fit_camera(lo, hi, fov, aspect, shift=0.35)
         far = max(fit.far, getattr(self, "camera_fit", fit).far)
@@ -400,7 +403,7 @@ class ClientView:
             if sandbox:
                 self.nodes.set_gimbal(self.sandbox)
             if self.follow:
-                pos, look = vs.follow_camera(res.position[k], res.layout.body)
+                pos, look = vs.follow_camera(res.position[k], res.layout.body if res.layout else 1.0)
                 self._set_camera(pos, look)
             # Programmatic slider moves fire on_update with client=None: ignored there.
             self.slider.value = float(res.time[k])

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -375,7 +376,7 @@ def turn_body(angles: np.ndarray, seq: str, axis_body: np.ndarray, angle: float)
     """
     q = euler_mod.to_quaternion(np.asarray(angles, float)[None], seq)[0]
     e = np.asarray(axis_body, float)
-    q2 = quat.multiply(q, quat.axis_angle(e / np.linalg.norm(e), angle))
+    q2 = quat.multiply(q, quat.axis_angle(e / np.linalg.norm(e), np.asarray(angle, float)))
     new = continuous_triple(q2, angles, seq)
     return new, new - np.asarray(angles, float)
 
@@ -448,7 +449,7 @@ def chart_scale(y: np.ndarray, spread: float = 4.0) -> ChartScale:
 
 
 # --------------------------------------------------------------------------- projection
-def project(point: np.ndarray, position: np.ndarray, look_at: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0),
+def project(point: np.ndarray, position: np.ndarray, look_at: np.ndarray, up: Any = (0.0, 0.0, 1.0),
             fov_rad: float = math.radians(75.0), aspect: float = 1.5) -> tuple[float, float, float]:
     """Where a world point lands in a pinhole camera: ``(x_ndc, y_ndc, depth_m)``.
 
