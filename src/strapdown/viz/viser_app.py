@@ -14,6 +14,7 @@ import threading
 import time
 from typing import Any
 
+from .viser_guard import check_server_options, guard_viser, open_warning
 from .viser_model import Model
 from .viser_nodes import add_shared_scene, body_mesh
 from .viser_panel import ClientView
@@ -39,18 +40,20 @@ class ViserApp:
     """
 
     def __init__(self, loaded: Any, host: str = "127.0.0.1", port: int = 8080, fps: float = 40.0,
-                 mesh: str = "sensor_box", verbose: bool = False) -> None:
+                 mesh: str = "auto", verbose: bool = False, model_options: dict | None = None) -> None:
         import viser
 
-        self.model = Model(loaded)
+        self.model = Model(loaded, **(model_options or {}))
         self.default = self.model.result(self.model.default_settings)  # computed before any tab connects
-        self.mesh = body_mesh(mesh)
+        self.mesh = body_mesh(_mesh_for(mesh, loaded))
         self.fps = fps
         self.views: dict[int, ClientView] = {}
         self._views_lock = threading.Lock()
-        self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        self._reported: set[int] = set()  # tabs whose failing frame was already reported
+        with guard_viser(host):  # Origin/Host checked in the websocket handshake (DNS rebinding, foreign pages)
+            self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.configure_theme(control_width="large", show_share_button=False)
-        add_shared_scene(self.server.scene, self.model.layout)
+        add_shared_scene(self.server.scene)
         self._stop = threading.Event()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -60,6 +63,7 @@ class ViserApp:
     # ------------------------------------------------------------------ clients
     def _connect(self, client: Any) -> None:
         view = ClientView(client, self.model, self.mesh, self.default)
+        view.after_connect()
         with self._views_lock:
             self.views[client.client_id] = view
 
@@ -82,12 +86,22 @@ class ViserApp:
             for view in self.view_list():
                 try:
                     view.tick(dt)
-                except Exception:  # noqa: BLE001 - a tab closing mid-frame must not stop the others
-                    pass
+                except Exception as exc:  # noqa: BLE001 - a tab closing mid-frame must not stop the others
+                    self._tick_failed(view, exc)
             # Sleep to the next frame boundary (why not a fixed sleep: a slow frame would drift the rate).
             spare = period - (time.perf_counter() - now)
             if spare > 0:
                 self._stop.wait(spare)
+
+    def _tick_failed(self, view: ClientView, exc: Exception) -> None:
+        """A frame failed: a closed tab is dropped quietly, anything else is said once on stderr."""
+        import sys
+
+        with self._views_lock:
+            alive = view in self.views.values()
+        if alive and id(view) not in self._reported:
+            self._reported.add(id(view))
+            print(f"strapdown: viewer frame failed for one tab: {type(exc).__name__}: {exc}", file=sys.stderr)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -109,8 +123,23 @@ class ViserApp:
         self.model.close()
 
 
-def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print) -> int:
-    """Run the app until Ctrl-C or SIGTERM; return the exit code (0)."""
+def _mesh_for(choice: str, loaded: Any) -> str:
+    """``auto``: the head for the head-impact sled, the sensor box for everything else."""
+    if choice != "auto":
+        return choice
+    meta = getattr(loaded, "meta", {}) or {}
+    names = {str(meta.get("scenario") or ""), str(getattr(loaded.trial, "name", "") or "")}
+    return "head" if any("sled" in n for n in names) else "sensor_box"
+
+
+def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print,
+          model_options: dict | None = None) -> int:
+    """Run the app until Ctrl-C or SIGTERM; return the exit code (0, or 2 when it cannot serve).
+
+    Host and port are checked before anything starts (one line on stderr, exit 2);
+    ``model_options`` go to :class:`~strapdown.viz.viser_model.Model` (initial
+    state, engine options, Euler sequence from the command line).
+    """
     import signal
 
     done = threading.Event()
@@ -118,10 +147,23 @@ def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=pr
     def on_signal(signum, _frame):  # noqa: ANN001 - signal handler signature
         done.set()
 
+    import sys
+
+    why = check_server_options(host, port)
+    if why is not None:
+        print(f"strapdown: error: {why}", file=sys.stderr)
+        return 2
+    warn = open_warning(host)
+    if warn:
+        print(warn, file=sys.stderr)
     # Installed before the URL is printed: whoever reads the URL may signal at once.
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
-    app = ViserApp(loaded, host=host, port=port)
+    try:
+        app = ViserApp(loaded, host=host, port=port, model_options=model_options)
+    except OSError as exc:
+        print(f"strapdown: error: cannot serve on {host}:{port}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     print_fn(f"strapdown: showing {app.model.name} at {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while not done.wait(0.5):

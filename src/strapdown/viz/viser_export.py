@@ -34,7 +34,7 @@ __all__ = ["export_viser", "write_client", "check_export", "client_build"]
 
 
 def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames: int = 3000,
-                 mesh: str = "sensor_box", force: bool = False) -> Path:
+                 mesh: str = "sensor_box", force: bool = False, model_options: dict | None = None) -> Path:
     """Record the default reconstruction's replay to a ``.viser`` file.
 
     Parameters
@@ -60,13 +60,14 @@ def export_viser(loaded: Any, path: str | Path, *, fps: float = 30.0, max_frames
     path = Path(path)
     _refuse_existing(path, force)
     check_output_path(path)
-    model = Model(loaded)
+    model = Model(loaded, **(model_options or {}))
     res = model.result(model.default_settings)
     # Port 0 asks the OS for any free port: nothing connects, we only record.
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        add_shared_scene(server.scene, model.layout)
-        nodes = SceneNodes(server.scene, model.layout, body_mesh(mesh), prefix="/view")
+        add_shared_scene(server.scene)
+        assert res.layout is not None  # Model._run sets it
+        nodes = SceneNodes(server.scene, res.layout, body_mesh(mesh), prefix="/view")
         nodes.set_result(res)
         # The Euler-integrated body in the recording too (synchronously: export is offline).
         done = []
