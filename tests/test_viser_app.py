@@ -18,6 +18,7 @@ from strapdown.commands import view as view_cmd
 from strapdown.commands.common import from_scenario
 from strapdown.viz.viser_model import CHANNELS, Model, Settings
 from strapdown.viz.viser_plots import chart_data
+from strapdown.viz.viser_state import chart_scale
 
 
 def _loaded(name="tumble"):
@@ -89,15 +90,22 @@ def test_chart_data_is_finite_with_marker_at_now(channel):
 
 
 def test_chart_of_euler_rates_at_lock_is_clipped_not_flattened():
-    """At the tumble's exact lock the Euler rates reach ~1e12 deg/s; the scale must follow the bulk."""
+    """At the tumble's exact lock sample the ZYX rates are undefined (NaN, flagged by the engine).
+
+    The chart must stay finite and keep the scale of the defined rates (the tumble's ZYX rates
+    are bounded, 97.4 deg/s at most); a synthetic 10¹⁸ spike is clipped to the bulk instead.
+    """
     m = Model(_loaded("tumble"))
     res = m.result(m.default_settings)
     rates = np.degrees(res.rec.euler_rate("ZYX"))
+    assert np.flatnonzero(np.isnan(rates).any(axis=1)).tolist() == [125]  # t = 1.25 s, the lock
     out = chart_data(res, "Euler rates", 0.5)
+    assert all(np.isfinite(np.asarray(col, float)).all() for col in out.data)
+    top = np.nanmax(np.abs(rates))
     sc = out.scale
-    bulk = np.percentile(np.abs(rates[np.isfinite(rates)]), 99)
-    assert sc.clipped and sc.hi < 2 * bulk and sc.n_above + sc.n_below >= 1
-    assert np.nanmax(np.abs(rates)) > 1e6 * sc.hi  # the spike is real and would flatten an auto range
+    assert not sc.clipped and top <= max(sc.hi, -sc.lo) <= 1.1 * top
+    spike = chart_scale(np.r_[rates[:, 1], 1e18])
+    assert spike.clipped and spike.n_above == 1 and spike.hi < 2 * top
 
 
 def test_chart_values_at_now_are_interpolated():

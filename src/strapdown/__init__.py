@@ -22,7 +22,6 @@ from . import quaternion, scenarios
 from . import injury
 from . import arrays, filters
 from .mount import Mount
-from . import gait, noise, zupt  # ZUPT aid, strides, sensor noise
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -47,7 +46,22 @@ __all__ = [
     "arrays",
     "filters",
     "Mount",
+    "gait",
+    "noise",
+    "zupt",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",
 ]
+
+#: Subpackages imported on first use: the ZUPT filter compiles with numba, whose import alone
+#: costs more than the rest of ``import strapdown``.
+_LAZY = ("gait", "noise", "zupt")
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'strapdown' has no attribute '{name}'")

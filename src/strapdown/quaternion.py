@@ -197,7 +197,7 @@ def angle_between(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(s, np.abs(d[..., 0]))
 
 
-def quaternion_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def quaternion_from_axis_angle(axis: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
     """Quaternion of a rotation by ``angle`` (rad) about unit ``axis`` (..., 3)."""
     axis = np.asarray(axis, dtype=float)
     angle = np.asarray(angle, dtype=float)

@@ -509,8 +509,18 @@ def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, 
 try:  # numba: the recursion above compiled (bench_gait.py --numba measures the gain)
     import numba
 
-    _jit = numba.njit(cache=True, nogil=True)
     import types
+
+    def _jit(fn):
+        """numba build of ``fn``, cached on disk where the package folder (or NUMBA_CACHE_DIR) is writable.
+
+        numba refuses ``cache=True`` when it has nowhere to write (a read-only install):
+        then compile in memory on first use instead of failing the import.
+        """
+        try:
+            return numba.njit(cache=True, nogil=True)(fn)
+        except RuntimeError:
+            return numba.njit(cache=False, nogil=True)(fn)
 
     def _rebind(fn, glb):
         """``fn`` with its helpers replaced by their compiled builds (numba resolves globals at compile time)."""

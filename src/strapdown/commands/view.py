@@ -89,6 +89,8 @@ def model_options(args: argparse.Namespace, loaded: Any) -> dict[str, Any]:
     engine = {k: v for k, v in kw.items() if v is not None and v is not False}
     if getattr(args, "gravity", None) is None and not getattr(args, "no_gravity", False):
         engine.pop("gravity", None)  # the file's own gravity (Model reads it from meta)
+    if getattr(args, "method", None) is None and not loaded.meta.get("reconstruct_kwargs"):
+        engine.pop("method", None)  # the MCAP's own method (Model reads it from meta), else magnus4
     return {"initial": init, "engine": engine, "seq": getattr(args, "euler_seq", None)}
 
 
