@@ -19,6 +19,7 @@ Quick start::
 """
 
 from . import quaternion, scenarios
+from . import batch
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -39,6 +40,7 @@ __all__ = [
     "Loaded",
     "scenarios",
     "quaternion",
+    "batch",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",
