@@ -178,6 +178,16 @@ class Trial:
         """A copy with fields replaced (validated again)."""
         return replace(self, **changes)
 
+    def to_arrow(self):
+        """Raw channels as a pyarrow Table (CSV column names, units in field metadata): :func:`strapdown.tables.trial_table`."""
+        from .tables import trial_table
+        return trial_table(self)
+
+    def to_pandas(self):
+        """:meth:`to_arrow` as a pandas DataFrame (optional extra ``pandas``)."""
+        from .tables import to_pandas
+        return to_pandas(self.to_arrow())
+
 
 @dataclass(frozen=True, eq=False)
 class InitialState:

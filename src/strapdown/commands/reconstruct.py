@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         print(summary(loaded, rec, args.euler_seq))
     if args.output:
         opts = {"euler_seq": args.euler_seq, "progress": progress_factory(rec.n, args.quiet)}
-        if str(args.output).lower().endswith(".mcap"):
+        if str(args.output).lower().endswith((".mcap", ".parquet")):
             keep = ("source", "scenario", "params", "description")  # provenance, not bulky extra columns
             opts.update(initial=rec.initial, truth=loaded.truth, meta={k: loaded.meta[k] for k in keep if k in loaded.meta})
         out = write(args.output, rec.trial, rec, **opts)
@@ -111,7 +111,7 @@ def register(subparsers) -> None:
         "angular rates from body-axis accelerometer and gyro (or angular-acceleration) samples.",
     )
     p.add_argument("input", metavar="IN", help="CSV or MCAP file, or a scenario name (coning, sculling, tumble, sled)")
-    p.add_argument("-o", "--output", metavar="OUT", help="write .csv or .mcap (raw + derived channels)")
+    p.add_argument("-o", "--output", metavar="OUT", help="write .csv, .mcap or .parquet (raw + derived channels)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     add_input_options(p)
     add_engine_options(p)

@@ -58,6 +58,10 @@ def read(path: str | Path, **options: Any) -> Loaded:
         from .mcap import read_mcap
 
         return read_mcap(path, **options)
+    if suffix == ".parquet":
+        from .parquet import read_parquet
+
+        return read_parquet(path, **options)
     raise InputError(f"{path}: unknown file type '{suffix}' (expected .csv or .mcap)")
 
 
@@ -73,4 +77,8 @@ def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Pa
         from .mcap import write_mcap
 
         return write_mcap(path, trial, rec, **options)
+    if suffix == ".parquet":
+        from .parquet import write_parquet
+
+        return write_parquet(path, trial, rec, **options)
     raise InputError(f"{path}: unknown output type '{suffix}' (expected .csv or .mcap)")
