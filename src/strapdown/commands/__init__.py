@@ -4,4 +4,4 @@ Each module exposes ``register(subparsers) -> None`` adding its parser and setti
 ``func=<callable(args) -> int>`` as the default; :mod:`strapdown.cli` wires them.
 """
 
-COMMAND_MODULES = ("reconstruct", "synth", "info", "rerun_cmd", "view", "batch", "compare")
+COMMAND_MODULES = ("reconstruct", "synth", "info", "rerun_cmd", "view", "batch", "compare", "report", "plot")
