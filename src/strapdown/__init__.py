@@ -20,6 +20,7 @@ Quick start::
 
 from . import quaternion, scenarios
 from . import batch
+from .notebook import show
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -41,6 +42,7 @@ __all__ = [
     "scenarios",
     "quaternion",
     "batch",
+    "show",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",
