@@ -105,7 +105,8 @@ def main(argv=None) -> int:
     finally:
         if not args.dir:
             shutil.rmtree(scratch, ignore_errors=True)
-    print(f"machine: {os.cpu_count()} logical cores; python {sys.version.split()[0]}")
+    print(f"machine: {os.cpu_count()} logical cores; python {sys.version.split()[0]}; "
+          f"load average at the end {os.getloadavg()[0]:.1f}")
     print("| samples/trial | workers | trials | cluster start (s) | wall (s) | samples/s | median in-task s/trial "
           "| overhead s/trial | speed-up vs 1 worker |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")

@@ -72,6 +72,29 @@ def envelope(t: np.ndarray, y: np.ndarray, bins: int = BINS) -> tuple[np.ndarray
     return tt, yy
 
 
+class _Memo:
+    """Per-report values computed once (norms over 1M samples are not free)."""
+
+    def __init__(self, loaded: Any, rec: Any, seq: str, cache: dict | None):
+        self.loaded, self.rec, self.seq = loaded, rec, seq
+        self.cache = {} if cache is None else cache
+
+    def __call__(self, key: str) -> np.ndarray:
+        if key not in self.cache:
+            from . import quaternion as quat
+
+            rec, truth = self.rec, self.loaded.truth
+            fn = {
+                "accel_norm": lambda: np.linalg.norm(rec.trial.accel, axis=1),
+                "acc_norm": lambda: np.linalg.norm(rec.acceleration, axis=1),
+                "dist": lambda: rec.singularity_distance(self.seq),
+                "att_err": lambda: quat.angle_between(rec.quaternion, truth.quaternion),
+                "pos_err": lambda: np.linalg.norm(rec.position - truth.position, axis=1),
+            }[key]
+            self.cache[key] = fn()
+        return self.cache[key]
+
+
 def _shade_runs(ax, t: np.ndarray, mask: np.ndarray, **kw) -> int:
     """Shade the time spans where ``mask`` holds; returns how many spans."""
     if not mask.any():
@@ -90,11 +113,14 @@ def _lines(ax, t, y, labels, colors=_RGB, **kw):
         ax.plot(tt, yy[:, j], lw=0.9, color=colors[j % len(colors)], label=labels[j], **kw)
 
 
-def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any]]:
-    """The report's figures: ``[(id, caption, matplotlib Figure), ...]`` (Agg, not shown)."""
+def figures(loaded: Any, rec: Any, seq: str = "ZYX", cache: dict | None = None) -> list[tuple[str, str, Any]]:
+    """The report's figures: ``[(id, caption, matplotlib Figure), ...]`` (Agg, not shown).
+
+    ``cache`` (a dict shared with :func:`key_numbers`) keeps norms and errors computed once.
+    """
+    c = _Memo(loaded, rec, seq, cache)
     from matplotlib.figure import Figure
 
-    from . import quaternion as quat
 
     tr = rec.trial
     t = rec.time
@@ -107,9 +133,9 @@ def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any
     f = fig()
     ax = f.subplots()
     _lines(ax, t, tr.accel, [f"accel {a}" for a in "xyz"])
-    _lines(ax, t, np.linalg.norm(tr.accel, axis=1), ["|accel|"], colors=("#444444",), alpha=0.6)
+    _lines(ax, t, c("accel_norm"), ["|accel|"], colors=("#444444",), alpha=0.6)
     ax.set(xlabel="time (s)", ylabel="m/s²", title=f"Accelerometer as measured ({tr.accel_kind}), body axes")
-    ax.legend(loc="best", fontsize=7, ncol=4)
+    ax.legend(loc="upper right", fontsize=7, ncol=4)
     out.append(("accel", "Accelerometer as measured, body axes (m/s²).", f))
 
     f = fig()
@@ -122,14 +148,14 @@ def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any
         _lines(ax, t, tr.angular_accel, [f"α {a}" for a in "xyz"])
         ax.set(xlabel="time (s)", ylabel="rad/s²", title="Angular acceleration as measured, body axes")
         cap = "Angular acceleration as measured, body axes (rad/s²)."
-    ax.legend(loc="best", fontsize=7, ncol=3)
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
     out.append(("rate", cap, f))
 
     f = fig()
     ax = f.subplots()
     _lines(ax, t, rec.position, [f"p {a}" for a in "xyz"])
     ax.set(xlabel="time (s)", ylabel="m", title="Position, inertial axes")
-    ax.legend(loc="best", fontsize=7, ncol=3)
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
     out.append(("position", "Reconstructed position, inertial axes (m).", f))
 
     f = fig(3.0)
@@ -146,17 +172,17 @@ def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any
         ax.plot(p[-1:, i], p[-1:, j], "s", color="#d62728", ms=4)
         ax.set(xlabel=f"{'xyz'[i]} (m)", ylabel=f"{'xyz'[j]} (m)", title=f"{'xyz'[i]}–{'xyz'[j]}")
         ax.set_aspect("equal", adjustable="datalim")
-    axes[0].legend(fontsize=7, loc="best")
+    axes[0].legend(fontsize=7, loc="upper right")
     out.append(("trajectory", "Trajectory projections (m): start ●, end ■" + (", truth in grey." if truth is not None else "."), f))
 
     f = fig()
     ax = f.subplots()
     e = rec.euler(seq)
-    dist = rec.singularity_distance(seq)
+    dist = c("dist")
     zones = _shade_runs(ax, t, dist < LOCK_ZONE_RAD, color="#ffcc00", alpha=0.35, lw=0)
     _lines(ax, t, e, [f"θ{k + 1} about {seq[k]}" for k in range(3)])
     ax.set(xlabel="time (s)", ylabel="rad", title=f"Euler angles {seq}" + (" — gimbal-lock zones shaded" if zones else ""))
-    ax.legend(loc="best", fontsize=7, ncol=3)
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
     out.append(("euler", f"Euler angles {seq} (rad); shaded: within {np.degrees(LOCK_ZONE_RAD):.0f}° of gimbal lock "
                 f"({zones} zone{'s' if zones != 1 else ''}).", f))
 
@@ -170,9 +196,9 @@ def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any
     if truth is not None:
         f = fig()
         a1, a2 = f.subplots(1, 2)
-        _lines(a1, t, quat.angle_between(rec.quaternion, truth.quaternion), ["attitude error"], colors=("#d62728",))
+        _lines(a1, t, c("att_err"), ["attitude error"], colors=("#d62728",))
         a1.set(xlabel="time (s)", ylabel="rad", title="Attitude error vs truth")
-        _lines(a2, t, np.linalg.norm(rec.position - truth.position, axis=1), ["|Δp|"], colors=("#d62728",))
+        _lines(a2, t, c("pos_err"), ["|Δp|"], colors=("#d62728",))
         a2.set(xlabel="time (s)", ylabel="m", title="Position error vs truth")
         for a in (a1, a2):
             a.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
@@ -180,9 +206,9 @@ def figures(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str, Any
     return out
 
 
-def key_numbers(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str]]:
+def key_numbers(loaded: Any, rec: Any, seq: str = "ZYX", cache: dict | None = None) -> list[tuple[str, str]]:
     """(quantity with unit, value) rows of the report's table, from every sample."""
-    from . import quaternion as quat
+    c = _Memo(loaded, rec, seq, cache)
 
     tr = rec.trial
     e = np.degrees(rec.euler(seq)[-1]) + 0.0
@@ -193,18 +219,18 @@ def key_numbers(loaded: Any, rec: Any, seq: str = "ZYX") -> list[tuple[str, str]
         ("final position x, y, z (m)", ", ".join(f"{v:.4g}" for v in rec.position[-1])),
         ("final velocity x, y, z (m/s)", ", ".join(f"{v:.4g}" for v in rec.velocity[-1])),
         (f"final Euler {seq} (deg)", ", ".join(f"{v:.4g}" for v in e)),
-        ("peak |a| inertial, gravity removed (g)", f"{np.linalg.norm(rec.acceleration, axis=1).max() / G0:.4g}"),
-        ("peak |accelerometer| (g)", f"{np.linalg.norm(tr.accel, axis=1).max() / G0:.4g}"),
+        ("peak |a| inertial, gravity removed (g)", f"{c('acc_norm').max() / G0:.4g}"),
+        ("peak |accelerometer| (g)", f"{c('accel_norm').max() / G0:.4g}"),
         ("peak |ω| (rad/s)", f"{np.linalg.norm(rec.angular_velocity, axis=1).max():.4g}"),
         ("peak |α| (rad/s²)", f"{np.linalg.norm(rec.angular_acceleration, axis=1).max():.4g}"),
-        (f"min distance to {seq} gimbal lock (deg)", f"{np.degrees(rec.singularity_distance(seq).min()):.4g}"),
+        (f"min distance to {seq} gimbal lock (deg)", f"{np.degrees(c('dist').min()):.4g}"),
         ("max ||q| − 1|", f"{np.abs(rec.quaternion_norm - 1).max():.3e}"),
     ]
     truth = loaded.truth
     if truth is not None and truth.time.shape == rec.time.shape:
         rows += [
-            ("max attitude error vs truth (rad)", f"{quat.angle_between(rec.quaternion, truth.quaternion).max():.3e}"),
-            ("max position error vs truth (m)", f"{np.linalg.norm(rec.position - truth.position, axis=1).max():.3e}"),
+            ("max attitude error vs truth (rad)", f"{c('att_err').max():.3e}"),
+            ("max position error vs truth (m)", f"{c('pos_err').max():.3e}"),
         ]
     return rows
 
@@ -232,8 +258,11 @@ def _about(loaded: Any, rec: Any, seq: str) -> list[tuple[str, str]]:
 
 
 def _svg(figure) -> str:
+    import matplotlib
+
     buf = io.StringIO()
-    figure.savefig(buf, format="svg", metadata={"Date": None})
+    with matplotlib.rc_context({"svg.fonttype": "none"}):  # text stays text: smaller, faster, selectable
+        figure.savefig(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
     text = text[text.index("<svg"):]  # drop the XML prolog and DOCTYPE (inline SVG)
     # the RDF block only names matplotlib's namespaces; without it the page holds no URL but xmlns
@@ -250,11 +279,13 @@ figure.plot{margin:1em 0} figure.plot svg{width:100%;height:auto} figcaption{col
 """
 
 
-def render_html(loaded: Any, rec: Any, seq: str = "ZYX", figs: Sequence[tuple[str, str, Any]] | None = None) -> str:
+def render_html(loaded: Any, rec: Any, seq: str = "ZYX", figs: Sequence[tuple[str, str, Any]] | None = None,
+                cache: dict | None = None) -> str:
     """The report page as one HTML string (inline CSS and SVG; nothing fetched)."""
     from . import __version__
 
-    figs = figures(loaded, rec, seq) if figs is None else figs
+    cache = {} if cache is None else cache
+    figs = figures(loaded, rec, seq, cache) if figs is None else figs
     esc = html.escape
     title = f"strapdown report — {rec.trial.name or loaded.meta.get('source', 'trial')}"
 
@@ -268,7 +299,7 @@ def render_html(loaded: Any, rec: Any, seq: str = "ZYX", figs: Sequence[tuple[st
         f"<p class=small>strapdown {esc(__version__)}. Frames: body = sensor axes, inertial = the reconstruction's "
         "world axes; quaternions scalar first, body → inertial. SI units.</p>",
         "<h2>What the file is</h2>", table(_about(loaded, rec, seq)),
-        "<h2>Key numbers</h2>", table(key_numbers(loaded, rec, seq)),
+        "<h2>Key numbers</h2>", table(key_numbers(loaded, rec, seq, cache)),
         "<h2>Figures</h2>",
     ]
     for fid, caption, f in figs:
@@ -277,7 +308,7 @@ def render_html(loaded: Any, rec: Any, seq: str = "ZYX", figs: Sequence[tuple[st
     return "\n".join(parts)
 
 
-def _pdf(path: Path, loaded: Any, rec: Any, seq: str, figs) -> None:
+def _pdf(path: Path, loaded: Any, rec: Any, seq: str, figs, cache: dict) -> None:
     from matplotlib.backends.backend_pdf import PdfPages
     from matplotlib.figure import Figure
 
@@ -289,7 +320,7 @@ def _pdf(path: Path, loaded: Any, rec: Any, seq: str, figs) -> None:
             y = 0.96
             page.text(0.06, y, f"strapdown report — {rec.trial.name or loaded.meta.get('source', 'trial')}",
                       fontsize=14, weight="bold")
-            for head, rows in (("What the file is", _about(loaded, rec, seq)), ("Key numbers", key_numbers(loaded, rec, seq))):
+            for head, rows in (("What the file is", _about(loaded, rec, seq)), ("Key numbers", key_numbers(loaded, rec, seq, cache))):
                 y -= 0.045
                 page.text(0.06, y, head, fontsize=11, weight="bold")
                 for k, v in rows:
@@ -313,10 +344,11 @@ def write_report(path: str | Path, loaded: Any, rec: Any, seq: str = "ZYX", pdf:
     path = check_output_path(path)
     if pdf is not None:
         check_output_path(pdf)
-    figs = figures(loaded, rec, seq)
-    text = render_html(loaded, rec, seq, figs)
+    cache: dict = {}
+    figs = figures(loaded, rec, seq, cache)
+    text = render_html(loaded, rec, seq, figs, cache)
     with atomic_output(path, "w") as (_, fh):
         fh.write(text)
     if pdf is not None:
-        _pdf(Path(pdf), loaded, rec, seq, figs)
+        _pdf(Path(pdf), loaded, rec, seq, figs, cache)
     return path

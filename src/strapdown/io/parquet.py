@@ -83,7 +83,7 @@ def write_parquet(path: str | Path, trial: Trial, rec: Any = None, *, initial: I
     schema_meta[RECORDS_KEY] = json.dumps(records, sort_keys=False).encode()
     table = table.replace_schema_metadata(schema_meta)
     with atomic_output(path, "wb") as (_, fh):
-        pq.write_table(table, fh, compression="zstd")
+        pq.write_table(table, fh, compression="snappy")  # reads 1M samples ~3x faster than zstd, 1.5x larger
     return path
 
 
