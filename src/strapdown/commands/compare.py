@@ -188,7 +188,8 @@ def compare(items: Sequence[tuple[str, Any, Any]], path: str | Path, channels: S
     views = [rrb.TimeSeriesView(name=c, origin="/", contents=[f"+ /trials/{n}/plots/{c}" for n in names]
                                 + [f"+ /corridor/{c}/**"]) for c in slugs]
     space = rrb.Spatial3DView(name="trajectories", origin="/", contents=[f"+ /trials/{n}/world/**" for n in names])
-    bp = rrb.Blueprint(rrb.Horizontal(space, rrb.Vertical(*views)), collapse_panels=True)
+    bp = rrb.Blueprint(rrb.Horizontal(space, rrb.Vertical(*views), column_shares=[2, 3]),
+                       rrb.TimePanel(timeline="aligned_time", state="collapsed"), collapse_panels=True)
     stream = new_recording("strapdown compare")
     stream.save(path, default_blueprint=bp)
     try:
@@ -200,7 +201,8 @@ def compare(items: Sequence[tuple[str, Any, Any]], path: str | Path, channels: S
             t_ev = event_time(rec.time, m[:, 0], event, fraction, tr)
             events[name] = t_ev
             pos = rec.position[np.unique(np.linspace(0, rec.n - 1, min(rec.n, 5000)).astype(int))]
-            rr.log(f"trials/{name}/world/trajectory", rr.LineStrips3D([pos], colors=[color], labels=[name]),
+            rr.log(f"trials/{name}/world/trajectory", rr.LineStrips3D([pos], colors=[color], labels=[name],
+                                                                      radii=[-2.0]),
                    static=True, recording=stream)
             i_ev = int(np.searchsorted(rec.time, t_ev))
             rr.log(f"trials/{name}/world/event", rr.Points3D([rec.position[i_ev]], colors=[color], radii=[-4.0],
