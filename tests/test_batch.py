@@ -163,7 +163,9 @@ def test_cli_batch_on_a_scheduler_equals_single_runs_and_isolates_a_corrupt_file
     assert len(workers_used) == 2  # both workers took trials
     b = rows["broken"]
     assert b["status"] == "failed" and b["samples"] is None
-    assert str(bad.resolve()) in b["error"] and "\n" not in b["error"]
+    with pytest.raises(sd.InputError) as reading:
+        sd.read(bad.resolve())
+    assert b["error"] == str(reading.value) and "\n" not in b["error"]  # the reader's own one line
     assert "failed     broken: " in r.stdout
     assert not (out / "broken.mcap").exists()
     assert not (out / batch.STATE_DIR / "staging").exists()

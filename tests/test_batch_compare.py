@@ -51,6 +51,8 @@ def test_vertical_extent_of_known_polygons():
     # a vertical edge covers its whole y range
     lo, hi = cmp.vertical_extent([np.array([[0, 0], [1, 0], [1, 2]], float)], np.array([1.0]))
     assert lo[0] == 0.0 and hi[0] == 2.0
+    lo, hi = cmp.vertical_extent([np.array([[1, -1], [1, 3]], float)], np.array([1.0, 1.5]))
+    assert lo[0] == -1.0 and hi[0] == 3.0 and np.isnan(lo[1])
 
 
 def test_compare_overlays_trials_aligned_with_a_corridor(sled_files, tmp_path, capsys):
