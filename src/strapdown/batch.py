@@ -54,7 +54,7 @@ STATE_DIR = ".strapdown-batch"
 MANIFEST_VERSION = 1
 G0 = 9.80665
 #: File suffixes a folder input contributes (what :func:`strapdown.read` dispatches on).
-READABLE = (".csv", ".mcap")
+READABLE = (".csv", ".mcap", ".parquet")  # extend with the vendor readers' suffixes
 
 #: (column, pyarrow type name, meaning and unit) of ``summary.parquet``, in order.
 SUMMARY_FIELDS: tuple[tuple[str, str, str], ...] = (
@@ -101,7 +101,7 @@ METRIC_MODULES = ("strapdown.injury", "strapdown.strides")
 def expand_inputs(inputs: Iterable[str | os.PathLike]) -> list[str]:
     """Files, folders, glob patterns or scenario names → the list of trial inputs.
 
-    A folder contributes its ``.csv`` and ``.mcap`` files (sorted, not recursive); a
+    A folder contributes its files with a suffix in :data:`READABLE` (sorted, not recursive); a
     pattern its sorted matches; a scenario name is kept as is.  Duplicates (the same
     resolved file named twice) are dropped, order is kept.
 
@@ -141,7 +141,7 @@ def expand_inputs(inputs: Iterable[str | os.PathLike]) -> list[str]:
         else:
             raise InputError(f"{s}: no such file or folder, no match, and not a scenario name")
     if not out:
-        raise InputError("no inputs: the folders given hold no .csv or .mcap file")
+        raise InputError(f"no inputs: the folders given hold no {', '.join(READABLE)} file")
     return out
 
 
