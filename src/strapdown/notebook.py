@@ -14,10 +14,10 @@
 Example
 -------
 >>> import strapdown as sd                                      # doctest: +SKIP
->>> sc = sd.scenarios.get("tumble")
->>> rec = sd.reconstruct(sc.trial, sc.initial)
->>> sd.show(rec)                     # rerun widget
->>> sd.show(rec, viewer="viser")     # 3-D scene with the gimbal
+>>> sc = sd.scenarios.get("tumble")  # doctest: +SKIP
+>>> rec = sd.reconstruct(sc.trial, sc.initial)  # doctest: +SKIP
+>>> sd.show(rec)                     # rerun widget  # doctest: +SKIP
+>>> sd.show(rec, viewer="viser")     # 3-D scene with the gimbal  # doctest: +SKIP
 """
 
 from __future__ import annotations

@@ -11,10 +11,10 @@ the table come from every sample.
 Example
 -------
 >>> import strapdown as sd                                           # doctest: +SKIP
->>> from strapdown.report import write_report
->>> loaded = sd.read("recordings/sled.mcap")
->>> rec = sd.reconstruct(loaded.trial, loaded.initial)
->>> write_report("sled.html", loaded, rec, pdf="sled.pdf")
+>>> from strapdown.report import write_report  # doctest: +SKIP
+>>> loaded = sd.read("recordings/sled.mcap")  # doctest: +SKIP
+>>> rec = sd.reconstruct(loaded.trial, loaded.initial)  # doctest: +SKIP
+>>> write_report("sled.html", loaded, rec, pdf="sled.pdf")  # doctest: +SKIP
 """
 
 from __future__ import annotations

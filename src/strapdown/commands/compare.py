@@ -41,9 +41,9 @@ def event_time(t: np.ndarray, m: np.ndarray, event: str, fraction: float = 0.1, 
     ``peak``: ``argmax m``; ``start``: ``t_0``; ``movement``: the end of the initial
     rest of ``trial`` (:func:`strapdown.aids.detect_rest`).
 
-    >>> t = np.arange(5) * 0.1
+    >>> t = np.arange(5) / 4
     >>> event_time(t, np.array([1, 1, 2, 5, 3.0]), "onset", 0.2), event_time(t, np.array([1, 1, 2, 5, 3.0]), "peak")
-    (0.2, 0.3)
+    (0.5, 0.75)
     """
     if event == "start":
         return float(t[0])

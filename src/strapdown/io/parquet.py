@@ -50,7 +50,7 @@ def write_parquet(path: str | Path, trial: Trial, rec: Any = None, *, initial: I
 
     Examples
     --------
-    >>> import strapdown as sd, tempfile, pathlib                          # doctest: +SKIP
+    >>> import strapdown as sd, tempfile, pathlib
     >>> sc = sd.scenarios.get("sled"); rec = sd.reconstruct(sc.trial, sc.initial)
     >>> p = sd.write(pathlib.Path(tempfile.mkdtemp()) / "sled.parquet", sc.trial, rec)
     >>> sd.read(p).derived["position"].shape == rec.position.shape
