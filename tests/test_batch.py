@@ -267,3 +267,20 @@ def test_expand_inputs_names_and_options(tmp_path):
         "--gyro-bias", "rest", "--rest", "0.0,0.5", "--units", "accel=g,gyro=deg/s"]
     with pytest.raises(sd.InputError, match="unknown batch option 'methd'"):
         batch.options_argv(methd="rk4")
+
+
+def test_outputs_never_overwrite_or_feed_back_into_inputs(tmp_path):
+    d = tmp_path / "runs"
+    d.mkdir()
+    f = _scenario_file(d / "sled.mcap", "sled", duration_s=0.02)
+    before = f.read_bytes()
+    with pytest.raises(sd.InputError, match="would overwrite this input"):
+        batch.run([d], d, workers=1, log=lambda s: None)
+    assert f.read_bytes() == before
+    out = d / "out"
+    (out / "sub").mkdir(parents=True)
+    (out / "sub" / "old.mcap").write_bytes(before)
+    lines: list[str] = []
+    with pytest.raises(sd.InputError, match="no inputs left"):
+        batch.run([str(out / "**" / "*.mcap")], out, workers=1, log=lines.append)
+    assert lines == [f"strapdown batch: ignoring 1 file(s) inside the output folder {out}"]

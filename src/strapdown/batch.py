@@ -515,11 +515,21 @@ def run(
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
     say = log or (lambda s: print(s, file=sys.stderr))
+    out = Path(outdir)
     specs = expand_inputs(inputs)
+    for spec, name in zip(specs, trial_names(specs)):
+        if Path(spec).exists() and Path(spec).resolve() == (out / f"{name}.mcap").resolve():
+            raise InputError(f"{spec}: the output {out / (name + '.mcap')} would overwrite this input; "
+                             "choose another output folder")
+    inside = [s for s in specs if Path(s).exists() and Path(s).resolve().is_relative_to(out.resolve())]
+    if inside:  # our own outputs (or summaries) matched by a folder or pattern: never inputs
+        say(f"strapdown batch: ignoring {len(inside)} file(s) inside the output folder {out}")
+        specs = [s for s in specs if s not in inside]
+        if not specs:
+            raise InputError(f"no inputs left: every input is inside the output folder {out}")
     names = trial_names(specs)
     argv = options_argv(**options)
     _euler_seq(argv)
-    out = Path(outdir)
     try:
         (out / STATE_DIR).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
