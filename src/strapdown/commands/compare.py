@@ -185,8 +185,17 @@ def compare(items: Sequence[tuple[str, Any, Any]], path: str | Path, channels: S
     names = [n for n, _, _ in items]
     events: dict[str, float] = {}
     curves: dict[str, list[np.ndarray]] = {c: [] for c in slugs}
+    # An explicit y range per plot (all trials, 15 % margin for the corridor): the viewer's
+    # automatic range was seen stuck on part of a curve while the data streamed in.
+    ranges = {}
+    for c in slugs:
+        vals = [channel(c, rec.trial, rec, seq)[1] for _, _, rec in items]
+        lo, hi = float(min(v.min() for v in vals)), float(max(v.max() for v in vals))
+        pad = 0.15 * (hi - lo) if hi > lo else 1.0
+        ranges[c] = (lo - pad, hi + pad)
     views = [rrb.TimeSeriesView(name=c, origin="/", contents=[f"+ /trials/{n}/plots/{c}" for n in names]
-                                + [f"+ /corridor/{c}/**"]) for c in slugs]
+                                + [f"+ /corridor/{c}/**"], axis_y=rrb.ScalarAxis(range=ranges[c]))
+             for c in slugs]
     space = rrb.Spatial3DView(name="trajectories", origin="/", contents=[f"+ /trials/{n}/world/**" for n in names])
     bp = rrb.Blueprint(rrb.Horizontal(space, rrb.Vertical(*views), column_shares=[2, 3]),
                        rrb.TimePanel(timeline="aligned_time", state="collapsed"), collapse_panels=True)
