@@ -448,7 +448,7 @@ def _client(scheduler: str | None, workers: int | None, log):
         finally:
             client.close()
         return
-    n = workers or os.cpu_count() or 1
+    n = workers or max(1, (os.cpu_count() or 2) // 2)  # each trial already runs on two cores
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address="127.0.0.1:0", silence_logs=40)
     try:
@@ -483,7 +483,8 @@ def run(
         workers must see ``inputs`` and ``outdir`` at the same paths.  Default: a
         local cluster of ``workers`` processes (one thread each) on 127.0.0.1.
     workers : int, optional
-        Local cluster size (default: the number of CPUs).  Ignored with ``scheduler``.
+        Local cluster size (default: half the CPUs — the engine runs each trial on two
+        threads).  Ignored with ``scheduler``.
     progress : bool, optional
         Progress bar on stderr (default: when stderr is a terminal).
     log : callable, optional

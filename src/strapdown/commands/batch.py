@@ -41,7 +41,7 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local cluster: N worker processes (default: number of CPUs)")
+                   help="local cluster: N worker processes (default: half the CPUs; each trial uses two cores)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     add_input_options(p)
     add_engine_options(p)
