@@ -22,6 +22,8 @@ from . import quaternion, scenarios
 from . import injury
 from . import arrays, filters
 from .mount import Mount
+from . import batch
+from .notebook import show
 from .euler import EulerIntegration
 from .io import Loaded, read, write
 from .reconstruct import DEFAULT_GRAVITY, STANDARD_GRAVITY, Reconstruction, integrate_euler, reconstruct
@@ -49,6 +51,8 @@ __all__ = [
     "gait",
     "noise",
     "zupt",
+    "batch",
+    "show",
     "DEFAULT_GRAVITY",
     "STANDARD_GRAVITY",
     "__version__",

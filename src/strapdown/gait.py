@@ -172,3 +172,16 @@ def strides(rec, min_stance_s: float = 0.05, stance: np.ndarray | None = None) -
         )
     g = rec.gravity if np.linalg.norm(rec.gravity) > 0 else np.array([0.0, 0.0, -9.80665])
     return strides_from_positions(rec.time, rec.position, mids, g)
+
+
+def summary_metrics(loaded: Any, rec: Any) -> dict[str, float]:
+    """Columns for a batch summary row (:mod:`strapdown.batch`): stride count and mean length (m).
+
+    Only for ZUPT-aided reconstructions (``rec.stance`` set); otherwise no columns.
+    """
+    if getattr(rec, "stance", None) is None:
+        return {}
+    table = strides(rec)
+    lengths = np.asarray(table.length_m, dtype=float)
+    return {"strides": float(lengths.size),
+            "stride_length_mean_m": float(lengths.mean()) if lengths.size else float("nan")}

@@ -734,3 +734,18 @@ def numbers_markdown(rep: Mapping[str, Any]) -> str:
         rows.append(f"| {name} at {r['time_s']:.4f} s | {r['value']:.4g} {pk[q]['unit']} | |")
     head = f"**Injury** (body point; HIC on {cfc('accel')} acceleration, BrIC on {cfc('gyro')} ω)"
     return "\n".join([head, "", *rows])
+
+
+def summary_metrics(loaded: Any, rec: Any) -> dict[str, float]:
+    """Columns for a batch summary row (:mod:`strapdown.batch`): HIC15, HIC36, 3 ms clip (g), BrIC.
+
+    Computed by :func:`report` with its standard filters (where the trial's rate allows them).
+    """
+    rep = report(rec)
+    bric_value = rep["bric"]["value"] if rep.get("bric") else None
+    return {
+        "hic15": float(rep["hic15"]["value"]),
+        "hic36": float(rep["hic36"]["value"]),
+        "clip3ms_g": float(rep["clip3ms"]["value_g"]),
+        "bric": float("nan") if bric_value is None else float(bric_value),
+    }

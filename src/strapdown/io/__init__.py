@@ -32,6 +32,10 @@ def read(path: str | Path, **options: Any) -> Loaded:
         from .isomme import read_isomme
 
         return read_isomme(path, **options)
+    if suffix == ".parquet":
+        from .parquet import read_parquet
+
+        return read_parquet(path, **options)
     from .detect import detect, reader_for
 
     fmt = detect(path)
@@ -43,7 +47,7 @@ def read(path: str | Path, **options: Any) -> Loaded:
 
 
 #: File types :func:`write` can produce.
-OUTPUT_SUFFIXES = (".csv", ".mcap", ".mme")
+OUTPUT_SUFFIXES = (".csv", ".mcap", ".mme", ".parquet")
 
 
 def check_output(path: str | Path) -> Path:
@@ -72,4 +76,8 @@ def write(path: str | Path, trial: Trial, rec: Any = None, **options: Any) -> Pa
         from .mcap import write_mcap
 
         return write_mcap(path, trial, rec, **options)
+    if suffix == ".parquet":
+        from .parquet import write_parquet
+
+        return write_parquet(path, trial, rec, **options)
     raise InputError(f"{path}: unknown output type '{suffix}' (expected {', '.join(OUTPUT_SUFFIXES)})")
