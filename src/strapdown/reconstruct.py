@@ -225,16 +225,6 @@ class _Pipeline:
             self.flag(i, 5, p, o)
             self.tick(i, 5, c0)
 
-    def to_arrow(self, seq: str = "ZYX"):
-        """Every channel as a pyarrow Table (CSV column names, units in field metadata): :func:`strapdown.tables.reconstruction_table`."""
-        from .tables import reconstruction_table
-        return reconstruction_table(self, seq)
-
-    def to_pandas(self, seq: str = "ZYX"):
-        """:meth:`to_arrow` as a pandas DataFrame (optional extra ``pandas``)."""
-        from .tables import to_pandas
-        return to_pandas(self.to_arrow(seq))
-
 
 def _vec(name: str, v: Sequence[float], size: int = 3) -> np.ndarray:
     a = np.asarray(v, dtype=float)

@@ -152,3 +152,15 @@ class Reconstruction:
         from .mount import point_kinematics
 
         return point_kinematics(self, r)
+
+    def to_arrow(self, seq: str = "ZYX") -> Any:
+        """Every channel as a pyarrow Table (CSV column names, units in field metadata): :func:`strapdown.tables.reconstruction_table`."""
+        from .tables import reconstruction_table
+
+        return reconstruction_table(self, seq)
+
+    def to_pandas(self, seq: str = "ZYX") -> Any:
+        """:meth:`to_arrow` as a pandas DataFrame (optional extra ``pandas``)."""
+        from .tables import to_pandas
+
+        return to_pandas(self.to_arrow(seq))
