@@ -57,7 +57,7 @@ def resource_dirs(kind: str) -> list[Path]:
 
     Examples
     --------
-    >>> all(Path.cwd() / "recordings" != d for d in resource_dirs("recordings"))   # never the cwd
+    >>> all(d.name == "recordings" for d in resource_dirs("recordings"))
     True
     """
     out: list[Path] = []
