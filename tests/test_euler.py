@@ -195,3 +195,16 @@ def test_angles_at_both_locks_reproduce_the_orientation_with_the_third_angle_zer
     assert np.all(E.singular(ang, seq))
     assert np.all(ang[:, 2] == 0.0)  # the last angle of the sequence string, as scipy
     assert Q.angle_between(E.to_quaternion(ang, seq), q).max() <= 1e-14
+
+
+@pytest.mark.parametrize("seq", SEQS)
+def test_the_pipelines_dcm_formula_equals_the_quaternion_method_for_every_sequence(seq):
+    q = np.random.default_rng(6).normal(size=(5000, 4))
+    a_dcm = E.angles_from_dcm(Q.to_dcm(q), q, seq)
+    a_q = E.angles(q, seq)
+    diff = np.abs(a_dcm - a_q)
+    assert np.minimum(diff, 2 * np.pi - diff).max() <= 5e-14
+    out = np.empty((5000, 3), order="F")
+    assert E.angles_from_dcm(Q.to_dcm(q), q, seq, out=out) is out
+    rec = sd.reconstruct(sd.scenarios.get("tumble").trial, euler_seq=seq)  # in-pipeline, per span
+    np.testing.assert_allclose(rec.euler(seq), E.angles(rec.quaternion, seq), rtol=0, atol=5e-14)

@@ -148,7 +148,7 @@ def angles_from_quaternion(q: np.ndarray, seq: str = "ZYX", out: np.ndarray | No
     out[:, 1] = second  # already in range: only the first and third angle wrap
     for col in (0, 2):
         _wrap(out[:, col])
-    return out.reshape(lead + (3,))
+    return out if out.shape == lead + (3,) else out.reshape(lead + (3,))  # ``out`` itself when given
 
 
 def _wrap(x: np.ndarray) -> None:
