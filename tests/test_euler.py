@@ -179,6 +179,9 @@ def test_euler_angle_integration_agrees_with_the_quaternion_path_for_every_seque
     eul = sd.integrate_euler(sc.trial, init, seq)
     rec = sd.reconstruct(sc.trial, init)
     assert eul.seq == seq and eul.singularity_distance.min() > 0.1 and not eul.singular.any()
+    assert eul.time is sc.trial.time and eul.threshold == np.radians(1.0)
+    np.testing.assert_array_equal(eul.singularity_distance, E.singularity_distance(eul.angles, seq))
+    assert Q.angle_between(E.to_quaternion(eul.angles, seq), eul.quaternion).max() <= 1e-15
     assert Q.angle_between(eul.quaternion, rec.quaternion).max() <= 3e-10  # measured 8.7e-11 at worst
     np.testing.assert_allclose(E.angles(eul.quaternion[:1], seq), E.angles(np.asarray(q0)[None], seq), atol=1e-15)
 
