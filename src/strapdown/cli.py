@@ -70,13 +70,19 @@ def main(argv: list[str] | None = None) -> int:
     except ViewerError as exc:
         print(f"strapdown {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_SERVE
+    except ModuleNotFoundError as exc:  # an optional extra that is not installed
+        extra = _EXTRAS.get((exc.name or "").split(".")[0])
+        hint = f": pip install 'strapdown[{extra}]'" if extra else ""
+        print(f"strapdown {args.command}: error: this needs the package '{exc.name}', which is not installed{hint}",
+              file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         return 130
-    except BrokenPipeError:  # `strapdown info FILE | head`: the reader left; no traceback
-        import os
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
+
+#: Optional packages and the extra that installs each (pyproject.toml).
+_EXTRAS = {"distributed": "batch", "dask": "batch", "bokeh": "batch", "arcgen": "batch",
+           "matplotlib": "report", "pandas": "pandas", "rerun_notebook": "notebook"}
 
 
 def _broken_pipe() -> int:
