@@ -23,14 +23,14 @@ Example
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, Literal
 
 __all__ = ["show", "rerun_widget", "viser_frame", "stop_all"]
 
 _SERVERS: list[Any] = []  # viser apps kept alive for their iframes
 
 
-def rerun_widget(rec: Any, *, truth: Any = None, seq: str = "ZYX", width: int | str = "auto",
+def rerun_widget(rec: Any, *, truth: Any = None, seq: str = "ZYX", width: int | Literal["auto"] = "auto",
                  height: int = 560):
     """A ``rerun.notebook.Viewer`` holding ``rec`` (displayed when it is a cell's last value)."""
     os.environ.setdefault("RERUN_NOTEBOOK_ASSET", "inline")  # read when rerun_notebook is first imported
@@ -67,7 +67,8 @@ def viser_frame(rec: Any, *, truth: Any = None, height: int = 600):
     app = ViserApp(loaded, host="127.0.0.1", port=port)
     _SERVERS.append(app)
     frame = IFrame(app.url, width="100%", height=height)
-    frame.app = app  # so a caller can stop it: frame.app.stop()
+    # so a caller can stop it: frame.app.stop() (IFrame declares no such attribute, hence setattr)
+    setattr(frame, "app", app)
     return frame
 
 

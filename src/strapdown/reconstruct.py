@@ -226,7 +226,7 @@ class _Pipeline:
             self.tick(i, 5, c0)
 
 
-def _vec(name: str, v: Sequence[float], size: int = 3) -> np.ndarray:
+def _vec(name: str, v: Sequence[float] | np.ndarray, size: int = 3) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     if a.shape != (size,):
         raise InputError(f"{name} must have shape ({size},), got {a.shape}")
@@ -238,7 +238,7 @@ def _vec(name: str, v: Sequence[float], size: int = 3) -> np.ndarray:
 def _prepare(
     trial: Trial,
     initial: InitialState | None,
-    gravity: Sequence[float],
+    gravity: Sequence[float] | np.ndarray,
     gyro_bias: Sequence[float] | str | None,
     rest: tuple[float, float] | str | None,
     level: bool,
@@ -300,7 +300,7 @@ def reconstruct(
     trial: Trial,
     initial: InitialState | None = None,
     method: str = DEFAULT_METHOD,
-    gravity: Sequence[float] = DEFAULT_GRAVITY,
+    gravity: Sequence[float] | np.ndarray = DEFAULT_GRAVITY,
     *,
     alpha_window: float | None = None,
     gyro_bias: Sequence[float] | str | None = None,

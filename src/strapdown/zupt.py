@@ -532,7 +532,7 @@ try:  # numba: the recursion above compiled (bench_gait.py --numba measures the 
     _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - numba is a declared dependency
-    _smooth_c = _smooth  # type: ignore[assignment]
+    _smooth_c = _smooth
     HAVE_NUMBA = False
 
 

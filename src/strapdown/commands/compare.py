@@ -140,13 +140,13 @@ def _decimate_xy(t: np.ndarray, y: np.ndarray, n: int = 2000) -> np.ndarray:
     if len(t) <= n:
         return np.column_stack([t, y])
     edges = np.linspace(0, len(t), n // 2 + 1).astype(int)
-    idx = []
+    idx: list[int] = []
     for a, b in zip(edges[:-1], edges[1:]):
         seg = y[a:b]
         i, j = a + int(np.argmin(seg)), a + int(np.argmax(seg))
         idx += sorted((i, j))
-    idx = np.unique(np.array(idx))
-    return np.column_stack([t[idx], y[idx]])
+    keep = np.unique(np.array(idx))
+    return np.column_stack([t[keep], y[keep]])
 
 
 def load_trials(specs: Sequence[str], args: argparse.Namespace) -> list[tuple[str, Any, Any]]:

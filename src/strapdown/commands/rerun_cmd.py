@@ -126,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         viewer = None
         try:
             if args.web:
+                assert target is not None  # with --web the recording was saved to target above
                 viewer = RerunWebViewer(target, web_port=args.web_port or None)
                 try:
                     viewer.start()

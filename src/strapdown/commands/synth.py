@@ -104,7 +104,7 @@ def synthesize(name: str, output: str | Path, method: str = "magnus4", euler_seq
 
     mount = Mount.from_dict(sc.params.get("mount"))  # array scenarios: trial at the array origin, truth at the CG
     rec = reconstruct(sc.trial, sc.initial, method=method, gravity=sc.gravity, mount=mount)
-    meta = {
+    meta: dict[str, Any] = {
         "source": f"scenario:{sc.name}",
         "scenario": {"name": sc.name, "params": sc.params, "description": sc.description,
                      "gravity_m_s2": sc.gravity.tolist(),

@@ -227,5 +227,5 @@ def write_array(path: str | Path, time: np.ndarray, geometry: Geometry, readings
     jpath = path.with_suffix(".json")
     for target, text in ((path, buf.getvalue()), (jpath, _json(doc))):
         with atomic_output(target, "w") as (_, fh):
-            fh.write(text)  # type: ignore[attr-defined]
+            fh.write(text)
     return path, jpath

@@ -256,6 +256,7 @@ def build(
         origin_ns = int(s[0])
         t = (s - s[0]).astype(np.float64) / 1e9
     else:
+        assert tunit is not None  # without time_ns, the time and counter branches above set it
         f = factor(tunit, "time", w)
         t = s * f if f != 1.0 else s
         unit_ep = epoch_unit(t[0]) if declared_time else None
@@ -286,7 +287,8 @@ def build(
         raise InputError(f"{w}missing channel 'accel' (acc_x, acc_y, acc_z or a vendor's accelerometer columns)")
     if "gyro" not in si and "angular_accel" not in si:
         raise InputError(f"{w}missing channel: need gyr_x..z (angular velocity) or angacc_x..z")
-    unit_map = {ch: resolved[ch][0] for ch in raw.channels}
+    # the time unit stays None for integer-nanosecond stamps that declare none
+    unit_map: dict[str, str | None] = {ch: resolved[ch][0] for ch in raw.channels}
     unit_map["time"] = tunit
     trial_meta: dict[str, Any] = {"source": raw.source, "units": unit_map}
     if origin_ns is not None:

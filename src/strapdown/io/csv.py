@@ -37,7 +37,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, cast
 
 import numpy as np
 
@@ -86,6 +86,8 @@ def _canonical(name: str) -> str | None:
 
 def _split_cell(cell: str) -> tuple[str, str | None]:
     m = _HEADER_RE.match(cell)
+    if m is None:  # only a cell with a line break inside escapes the pattern
+        raise InputError(f"header cell {cell!r} is not 'name' or 'name [unit]' on one line")
     return m.group("name"), m.group("unit")
 
 
@@ -254,18 +256,18 @@ def _group(cols: list[tuple[str, str, str | None]], cmap: dict[str, list[str]], 
         g: dict[str, int] = {}
         for key, names in cmap.items():
             for j, nm in enumerate(names):
-                i = lookup.get(nm.strip().lower())
-                if i is None:
+                at = lookup.get(nm.strip().lower())
+                if at is None:
                     avail = ", ".join(repr(c[1]) for c in cols[:30])
                     raise InputError(f"{where}: --columns {key} names {nm!r}, which is not a column (columns: {avail})")
                 if key in ("time", "counter"):
-                    shared[key] = i
+                    shared[key] = at
                 elif key == "ref_q":
-                    g[f"ref_q{'wxyz'[j]}"] = i
+                    g[f"ref_q{'wxyz'[j]}"] = at
                 elif key == "ref_p":
-                    g[f"ref_p{'xyz'[j]}"] = i
+                    g[f"ref_p{'xyz'[j]}"] = at
                 else:
-                    g[f"{key}_{'xyz'[j]}"] = i
+                    g[f"{key}_{'xyz'[j]}"] = at
         groups[""] = g
         return groups, shared
     for i, (sensor, name, unit) in enumerate(cols):
@@ -364,10 +366,11 @@ def sensors_of(table: Table, *, columns: Any = None, raw: bytes | None = None, f
                 continue
             units = {cols[i][2] for i in idx}
             for i in idx:
-                if cols[i][2] is not None:
+                col_unit = cols[i][2]
+                if col_unit is not None:
                     from .units import factor as _factor
 
-                    _factor(cols[i][2], {"accel": "accel", "gyro": "gyro", "angular_accel": "angacc",
+                    _factor(col_unit, {"accel": "accel", "gyro": "gyro", "angular_accel": "angacc",
                                          "magnetometer": "mag"}[attr], f"{where}: column {i + 1} '{table.names()[i]}': ")
             if len(units) > 1:
                 raise InputError(f"{where}: channel '{prefix}' mixes units {sorted(map(str, units))} across x, y, z")
@@ -377,7 +380,7 @@ def sensors_of(table: Table, *, columns: Any = None, raw: bytes | None = None, f
         rp = _ref(g, "ref_p", "xyz")
         pos = None
         if rp is not None:
-            pu = {cols[i][2] for i in rp} - {None}
+            pu = {u for u in (cols[i][2] for i in rp) if u is not None}
             f = UNITS[unit_key(pu.pop())][1] if pu else 1.0
             pos = np.column_stack([table.float_column(i) for i in rp]) * f
         raw_s = RawSensor(
@@ -486,7 +489,8 @@ def _restore(loaded: Loaded, meta: dict[str, Any]) -> None:
     tr = meta.get("trial") or {}
     origin = tr.get("time_origin_ns")
     if origin is not None and "time_origin_ns" not in loaded.trial.meta:
-        loaded.trial.meta["time_origin_ns"] = int(origin)
+        # Trial keeps its meta as a plain dict (Trial.__post_init__), so it can be completed here.
+        cast("dict[str, Any]", loaded.trial.meta)["time_origin_ns"] = int(origin)
         loaded.meta["time_origin_ns"] = int(origin)
         loaded.meta["file"]["time_origin_ns"] = int(origin)
     if rec:
@@ -628,7 +632,7 @@ def write_csv(
         if progress is not None:
             for _ in progress:
                 pass
-    with atomic_output(sidecar_path(path), "w") as (_, fh):
+    with atomic_output(sidecar_path(path), "w") as (_tmp, fh):
         json.dump(meta, fh, indent=1)
         fh.write("\n")
     return path

@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
@@ -26,7 +26,8 @@ from .topics import BY_NAME
 __all__ = ["read_mcap", "info_mcap"]
 
 #: What to pull out of each supported message type: output key → (field prefix, components).
-_EXTRACT = {
+# message type -> {slot: (field path, components, or None for the covariance's first entry)}
+_EXTRACT: dict[str, dict[str, tuple[str, str | None]]] = {
     "sensor_msgs/msg/Imu": {"gyro": ("angular_velocity", "xyz"), "accel": ("linear_acceleration", "xyz"),
                             "_gyro_cov0": ("angular_velocity_covariance", None)},
     "geometry_msgs/msg/Vector3Stamped": {"vector": ("vector", "xyz")},
@@ -133,15 +134,15 @@ def _decode(dec: _Decoded, buf: np.ndarray, offs: np.ndarray, where: str) -> Non
             raise InputError(f"{where}: topic '{dec.topic}': a {L}-byte message is shorter than its "
                              f"{dec.type} layout ({dt.itemsize} bytes)")
         v = at(buf, doffs[sel], 0, dt)
-        for k, (prefix, comps) in spec.items():
-            if k == "_gyro_cov0":
-                out[k][sel] = v[prefix][:, 0]
+        for slot, (prefix, comps) in spec.items():
+            if slot == "_gyro_cov0":
+                out[slot][sel] = v[prefix][:, 0]
             elif comps:
                 # x, y, z(, w) are adjacent float64s: one (n, k) strided block.
                 first = v[f"{prefix}.{comps[0]}"]
-                out[k][sel] = as_strided(first, (first.shape[0], len(comps)), (first.strides[0], 8), writeable=False)
+                out[slot][sel] = as_strided(first, (first.shape[0], len(comps)), (first.strides[0], 8), writeable=False)
             else:
-                out[k][sel] = v[prefix]
+                out[slot][sel] = v[prefix]
         if imu:
             stamp[sel] = v["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + v["header.stamp.nanosec"]
     if not imu:
@@ -200,6 +201,7 @@ class _Scan:
         with open(self.path, "rb") as f:
             self.expected = message_counts(f, size)
         with open(self.path, "rb") as f, _progress(progress, size // 500, size, "reading MCAP") as bar:
+            item: Any  # the record scan() yields: its kind says which
             try:
                 for kind, item in scan(f, size):
                     bar.n = f.tell()
@@ -466,11 +468,14 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
         position=init.get("position", (0.0, 0.0, 0.0)), velocity=init.get("velocity", (0.0, 0.0, 0.0)),
         orientation=init.get("orientation_wxyz", (1.0, 0.0, 0.0, 0.0)), angular_velocity=init.get("angular_velocity"))
 
-    derived = None
+    derived: dict[str, np.ndarray] | None = None
     if ours and "/body/pose" in by_topic:
-        derived = {
-            "position": column("/body/pose", "position"),
-            "quaternion": quat.from_xyzw(column("/body/pose", "orientation")),
+        pose_position = column("/body/pose", "position")
+        pose_xyzw = column("/body/pose", "orientation")
+        assert pose_xyzw is not None  # column() gives None only for a topic not in by_topic
+        found = {
+            "position": pose_position,
+            "quaternion": quat.from_xyzw(pose_xyzw),
             "velocity": column("/body/twist", "linear"), "angular_velocity": column("/body/twist", "angular"),
             "acceleration": column("/body/accel", "linear"),
             "angular_acceleration": column("/body/accel", "angular"),
@@ -479,18 +484,20 @@ def _assemble(sc: _Scan, topic: str | None, stamps: str, sort: bool, dedupe: boo
             "euler_accel": column("/body/euler/accels", "vector", undefined),
             "quaternion_norm": column("/body/quaternion_norm", "data"),
         }
-        derived = {k: v for k, v in derived.items() if v is not None}
+        derived = {k: v for k, v in found.items() if v is not None}
 
     truth = None
     if ours and "/truth/pose" in by_topic:
         from ..scenarios import Truth
 
+        # write_mcap writes the truth topics all together, so column() finds every one of them.
         truth = Truth(
-            time=trial.time, position=column("/truth/pose", "position"),
-            velocity=column("/truth/velocity", "vector"), acceleration=column("/truth/acceleration", "vector"),
-            quaternion=quat.from_xyzw(column("/truth/pose", "orientation")),
-            angular_velocity_body=column("/truth/angular_velocity", "vector"),
-            angular_acceleration_body=column("/truth/angular_acceleration", "vector"))
+            time=trial.time, position=cast(np.ndarray, column("/truth/pose", "position")),
+            velocity=cast(np.ndarray, column("/truth/velocity", "vector")),
+            acceleration=cast(np.ndarray, column("/truth/acceleration", "vector")),
+            quaternion=quat.from_xyzw(cast(np.ndarray, column("/truth/pose", "orientation"))),
+            angular_velocity_body=cast(np.ndarray, column("/truth/angular_velocity", "vector")),
+            angular_acceleration_body=cast(np.ndarray, column("/truth/angular_acceleration", "vector")))
 
     meta: dict[str, Any] = {"source": where}
     if ours:

@@ -332,11 +332,11 @@ def write_mcap(
                     "description": c.topic.description}))
             path_id = None
             if rec is not None:
-                t = BY_NAME["/body/path"]
-                path_id = w.add_channel(t.name, schema_ids[t.type], "cdr", {
-                    "frame_id": "world", "units": t.units, "description": t.description})
-            for name, data in records.items():
-                w.add_metadata(name, {k: _json(v) for k, v in data.items()})
+                path_topic = BY_NAME["/body/path"]
+                path_id = w.add_channel(path_topic.name, schema_ids[path_topic.type], "cdr", {
+                    "frame_id": "world", "units": path_topic.units, "description": path_topic.description})
+            for name, fields in records.items():
+                w.add_metadata(name, {k: _json(v) for k, v in fields.items()})
             if path_id is not None:
                 data, t0 = _path_message(cols, ns)
                 rd = record_dtype(np.dtype((np.void, len(data))))

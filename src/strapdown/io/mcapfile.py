@@ -438,8 +438,8 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
     queue: deque = deque()
     complete: bool | None = None  # does the file end with the closing magic (checked when needed)
 
-    def submit():
-        queue.append(pool.submit(_unpack_chunk, *pending))
+    def submit(chunk: tuple[int, bytes, dict[int, np.ndarray]]) -> None:
+        queue.append(pool.submit(_unpack_chunk, *chunk))
 
     def drain(keep: int):
         while len(queue) > keep:
@@ -449,13 +449,13 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
         hdr = stream.read(9)
         if len(hdr) < 9:
             if pending:
-                submit()
+                submit(pending)
             yield from drain(0)
             raise Truncated(f"file ends at byte {pos + len(hdr)} of {size} before the Data End record", pos)
         op, length = struct.unpack("<BQ", hdr)
         if length > size - pos - 9:
             if pending:
-                submit()
+                submit(pending)
             yield from drain(0)
             what = _record_name(op)
             if complete is None:
@@ -472,7 +472,7 @@ def _scan(stream: IO[bytes], size: int, pool: ThreadPoolExecutor) -> Iterator[tu
                             f"({length} bytes long, {size - pos - 9} present)", pos)
         body = stream.read(length)
         if op != Opcode.MESSAGE_INDEX and pending:
-            submit()
+            submit(pending)
             pending = None
         if op != Opcode.CHUNK and op != Opcode.MESSAGE_INDEX:
             yield from drain(0)  # keep records in file order

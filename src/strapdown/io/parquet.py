@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, cast
 
 import numpy as np
 
@@ -82,7 +82,7 @@ def write_parquet(path: str | Path, trial: Trial, rec: Any = None, *, initial: I
     schema_meta = dict(table.schema.metadata or {})
     schema_meta[RECORDS_KEY] = json.dumps(records, sort_keys=False).encode()
     table = table.replace_schema_metadata(schema_meta)
-    with atomic_output(path, "wb") as (_, fh):
+    with atomic_output(path, "wb") as (_tmp, fh):
         pq.write_table(table, fh, compression="snappy")  # reads 1M samples ~3x faster than zstd, 1.5x larger
     return path
 
@@ -120,10 +120,11 @@ def read_parquet(path: str | Path, **_: Any) -> Loaded:
             return None
         return np.column_stack([col(c) for c in cols])
 
-    if "time" not in names or vec("acc") is None:
+    acc = vec("acc")
+    if "time" not in names or acc is None:
         raise InputError(f"{where}: missing column 'time' or 'acc_x..z'")
     tr = records.get("trial", {})
-    trial = Trial(col("time"), vec("acc"), gyro=vec("gyr"), angular_accel=vec("angacc"),
+    trial = Trial(col("time"), acc, gyro=vec("gyr"), angular_accel=vec("angacc"),
                   magnetometer=vec("mag"), accel_kind=tr.get("accel_kind", "specific_force"),
                   name=tr.get("name", path.stem), meta=dict(tr.get("meta", {})))
     init = records.get("initial", {})
@@ -131,10 +132,12 @@ def read_parquet(path: str | Path, **_: Any) -> Loaded:
                            orientation=init.get("orientation_wxyz", (1.0, 0.0, 0.0, 0.0)),
                            angular_velocity=init.get("angular_velocity"))
     recon = records.get("reconstruction")
-    derived = None
+    derived: dict[str, np.ndarray] | None = None
     if recon is not None and "pos_x" in names:
         seq = recon.get("euler_seq", "ZYX")
-        derived = {
+        # A strapdown file with a reconstruction holds every one of these columns (the
+        # reconstruction table writes them together), so vec() finds them all.
+        derived = cast("dict[str, np.ndarray]", {
             "position": vec("pos"), "velocity": vec("vel"), "acceleration": vec("acc_i"),
             "angular_velocity": vec("omega_i"), "angular_acceleration": vec("alpha_i"),
             "angular_velocity_body": vec("omega_b"), "angular_acceleration_body": vec("alpha_b"),
@@ -143,12 +146,14 @@ def read_parquet(path: str | Path, **_: Any) -> Loaded:
             "euler": vec(f"euler_{seq}", "123"), "euler_rate": vec(f"euler_rate_{seq}", "123"),
             "euler_accel": vec(f"euler_accel_{seq}", "123"),
             "singularity_distance": col(f"gimbal_distance_{seq}"),
-        }
+        })
     truth = None
     if "truth_pos_x" in names:
         from ..scenarios import Truth
 
-        truth = Truth(time=trial.time, **{attr: vec(f"truth_{p}", c) for p, attr, _, c in _TRUTH})
+        # write_parquet writes the truth columns all together, so vec() finds every one of them.
+        truth = Truth(time=trial.time, **cast("dict[str, np.ndarray]",
+                                              {attr: vec(f"truth_{p}", c) for p, attr, _, c in _TRUTH}))
     scen = records.get("scenario", {})
     meta: dict[str, Any] = {"source": tr.get("source", where)}
     meta.update({k: v for k, v in {

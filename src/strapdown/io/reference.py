@@ -93,8 +93,8 @@ def estimate_offset(t_imu: np.ndarray, gyro: np.ndarray, ref: Reference, max_lag
     tr = ref.time[ok]
     r = np.interp(t_imu, tr, w_ref[ok], left=np.nan, right=np.nan)
     # No rates across reference gaps (occlusion): interpolation there would invent a smooth |ω|.
-    j = np.clip(np.searchsorted(tr, t_imu), 1, tr.shape[0] - 1)
-    r[(tr[j] - tr[j - 1]) > 1.5 * float(np.median(np.diff(tr)))] = np.nan
+    after = np.clip(np.searchsorted(tr, t_imu), 1, tr.shape[0] - 1)
+    r[(tr[after] - tr[after - 1]) > 1.5 * float(np.median(np.diff(tr)))] = np.nan
     a = w_imu - np.nanmean(w_imu)
     b = r - np.nanmean(r)
     score = np.empty(lags.shape[0])
@@ -111,6 +111,6 @@ def estimate_offset(t_imu: np.ndarray, gyro: np.ndarray, ref: Reference, max_lag
     if 0 < j < len(lags) - 1:
         y0, y1, y2 = score[j - 1], score[j], score[j + 1]
         den = y0 - 2 * y1 + y2
-        frac = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+        frac = float(0.5 * (y0 - y2) / den) if den != 0 else 0.0
     # a[i + k] pairs with b[i]: the IMU is k samples later, so the reference must move forward.
     return float((lags[j] + frac) * dt)

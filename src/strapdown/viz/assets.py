@@ -76,7 +76,8 @@ def _box(center, size, color) -> Mesh:
     """Axis-aligned box with 4 vertices per face so each face keeps a flat colour."""
     c = np.asarray(center, float)
     h = np.asarray(size, float) / 2.0
-    verts, faces = [], []
+    verts: list[np.ndarray] = []
+    faces: list[list[int]] = []
     for axis in range(3):
         for sign in (1.0, -1.0):
             u, v = [a for a in range(3) if a != axis]
@@ -118,8 +119,12 @@ def _cone(base_center, axis, radius, height, color, sections: int = 24) -> Mesh:
 
 
 def _concat(parts: list[Mesh]) -> Mesh:
-    verts, faces, cols, off = [], [], [], 0
+    verts: list[np.ndarray] = []
+    faces: list[np.ndarray] = []
+    cols: list[np.ndarray] = []
+    off = 0
     for p in parts:
+        assert p.vertex_colors is not None  # the parts come from _box/_cylinder, which always colour
         verts.append(p.vertices)
         faces.append(p.faces + off)
         cols.append(p.vertex_colors)

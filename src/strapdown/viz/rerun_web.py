@@ -38,7 +38,7 @@ class ViewerError(RuntimeError):
 def rerun_binary() -> str:
     """Path of the rerun CLI binary from the ``rerun_cli`` package (else ``rerun`` on PATH)."""
     try:
-        import rerun_cli  # type: ignore[import-not-found]
+        import rerun_cli
 
         p = Path(rerun_cli.__file__).parent / "rerun"
         if p.exists():
@@ -189,7 +189,7 @@ class RerunWebViewer:
                 preexec_fn=lambda: _die_with_parent(parent),
             )
         finally:
-            if out is not subprocess.DEVNULL:
+            if not isinstance(out, int):  # the log file we opened, not subprocess.DEVNULL
                 out.close()
         deadline = time.monotonic() + self.timeout_s
         while not (_listening(self.web_port) and _listening(self.grpc_port)):

@@ -60,8 +60,8 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
         extra: dict[str, np.ndarray] = {}
         acc = "accel_ln" if "accel_ln_x" in g else "accel_wr" if "accel_wr_x" in g else "accel"
         for attr, prefix in (("accel", acc), ("gyro", "gyro"), ("magnetometer", "mag")):
-            idx = [g.get(f"{prefix}_{a}") for a in "xyz"]
-            if any(i is None for i in idx):
+            idx = [i for i in (g.get(f"{prefix}_{a}") for a in "xyz") if i is not None]
+            if len(idx) < 3:  # an axis is missing
                 continue
             unit = units_row[idx[0]] or None
             if attr == "magnetometer" and (unit is None or unit_key(unit) not in UNITS):
@@ -79,7 +79,7 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
         unix, rel = g.get("timestamp_unix"), g.get("timestamp")
         t_unix = col(unix) if unix is not None else None
         usable = t_unix is not None and np.all(np.diff(t_unix) > 0)
-        if usable:
+        if usable and unix is not None and t_unix is not None:  # usable implies both
             from ..csv import exact_stamps_ns
 
             unit = units_row[unix] or "ms"
@@ -90,9 +90,9 @@ def raw_sensors(path: str | Path, **_: Any) -> list[RawSensor]:
             raw.time_column = names[unix]
         elif rel is not None:
             raw.time, raw.time_unit, raw.time_column = col(rel), units_row[rel] or "ms", names[rel]
-            if t_unix is not None:
+            if unix is not None and t_unix is not None:  # t_unix is read exactly when unix is given
                 notes.append(f"{names[unix]} repeats or goes backwards (ms resolution): time from {names[rel]}")
-        elif t_unix is not None:
+        elif unix is not None and t_unix is not None:
             raw.time, raw.time_unit, raw.time_column = t_unix, units_row[unix] or "ms", names[unix]
         out.append(raw)
     return out

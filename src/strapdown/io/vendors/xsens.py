@@ -56,8 +56,9 @@ def _orientation(table, names: list[str]) -> tuple[np.ndarray | None, str]:
         out = np.full((c.shape[0], 4), np.nan)
         out[ok] = quat.from_dcm(c[ok])
         return out, "Mat[1][1]..Mat[3][3]"
-    e = [find(names, "Yaw", "Euler_Z"), find(names, "Pitch", "Euler_Y"), find(names, "Roll", "Euler_X")]
-    if all(i is not None for i in e):
+    found = [find(names, "Yaw", "Euler_Z"), find(names, "Pitch", "Euler_Y"), find(names, "Roll", "Euler_X")]
+    e = [i for i in found if i is not None]
+    if len(e) == 3:  # all three angles
         return euler_zyx_deg_to_quat(np.column_stack([col(i) for i in e])), ", ".join(names[i] for i in e)
     return None, ""
 
