@@ -390,3 +390,14 @@ def test_column_map_can_name_the_reference(tmp_path):
     p = write(tmp_path, "T,AX,AY,AZ,GX,GY,GZ,W,X,Y,Z\n0,0,0,9.8,0,0,1,1,0,0,0\n0.01,0,0,9.8,0,0,1,0,1,0,0\n")
     lo = read_csv(p, columns="time=T,acc=AX;AY;AZ,gyr=GX;GY;GZ,ref_q=W;X;Y;Z")
     np.testing.assert_array_equal(lo.meta["reference"].quaternion, [[1, 0, 0, 0], [0, 1, 0, 0]])
+
+
+def test_a_header_cell_with_a_line_break_inside_is_one_input_error():
+    # the header pattern matches every one-line cell; only an embedded line break escapes it
+    from strapdown.io.csv import _split_cell
+
+    assert _split_cell(" gyr_x [deg/s] ") == ("gyr_x", "deg/s")
+    assert _split_cell("time (s)") == ("time", "s")
+    assert _split_cell("acc_x") == ("acc_x", None)
+    with pytest.raises(sd.InputError, match=r"^header cell 'time\\nx \[s\]' is not 'name' or 'name \[unit\]' on one line$"):
+        _split_cell("time\nx [s]")
