@@ -8,6 +8,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from . import assets
+from . import rerun_analysis as ra
 from .rerun_log import (ACCEL_ARROW, ACCEL_LABEL, BODY, BODY_LABEL, EULER_BODY, VELOCITY_ARROW, VELOCITY_LABEL, WORLD,
                         Body, display_size)
 from .rerun_plots import far_from_lock, framing, series_values
@@ -54,6 +55,8 @@ def blueprint(
     world_eye: tuple[Sequence[float], Sequence[float]] | None = None,
     compare_eye: tuple[Sequence[float], Sequence[float]] | None = None,
     framing: Framing | None = None,
+    has_injury: bool = False,
+    has_uncertainty: bool = False,
 ) -> rrb.Blueprint:
     """The default layout.
 
@@ -65,6 +68,9 @@ def blueprint(
     target)`` in the view's space (m); default: rerun frames the scene itself.
     ``framing`` maps a series key to (legend corner, clip half-range or None), from
     :func:`strapdown.viz.rerun_plots.framing`; default: legends top right, ranges automatic.
+    ``has_injury`` adds an "injury" tab (resultant g with HIC windows and limits, |ω|, |α|,
+    the numbers); ``has_uncertainty`` a "ZUPT" tab (stance, attitude σ) — the position bands
+    sit in the position plot already (children of its entity).
     """
     S = series_table(seq)
     _plot = _plotter(S, framing)
@@ -114,6 +120,24 @@ def blueprint(
                 name="error vs truth",
             )
         )
+    if has_injury:
+        legend = rrb.PlotLegend(corner=rrb.Corner2D.RightTop, visible=True)
+        plots.insert(0, rrb.Vertical(
+            rrb.TimeSeriesView(origin=ra.RESULTANT_G, name="resultant acceleration (g): HIC windows, limits, peak",
+                               plot_legend=legend),
+            rrb.TimeSeriesView(origin=ra.INJURY_OMEGA, name="|ω| (rad/s) and its peak", plot_legend=legend),
+            rrb.TimeSeriesView(origin=ra.INJURY_ALPHA, name="|α| (rad/s²) and its peak", plot_legend=legend),
+            rrb.TextDocumentView(origin=ra.INJURY_TEXT, name="injury numbers"),
+            row_shares=[3, 1, 1, 3],
+            name="injury",
+        ))
+    if has_uncertainty:
+        plots.append(rrb.Vertical(
+            _plot("position", "position ± 1σ (m, inertial)"),
+            rrb.TimeSeriesView(origin=ra.STANCE_SERIES, name="stance (1) / swing (0)"),
+            rrb.TimeSeriesView(origin=ra.ATTITUDE_SIGMA, name="attitude 1σ (rad)"),
+            name="ZUPT",
+        ))
     world_view = rrb.Spatial3DView(
         origin=WORLD,
         name="body in world (right-handed, z up)",
@@ -124,7 +148,8 @@ def blueprint(
     compare_view = rrb.Spatial3DView(
         origin=BODY,
         name="quaternion body (left) vs Euler-integrated body (right)",
-        contents=["+ $origin/**", f"- {VELOCITY_ARROW}", f"- {ACCEL_ARROW}", f"- {VELOCITY_LABEL}", f"- {ACCEL_LABEL}"],
+        contents=["+ $origin/**", f"- {VELOCITY_ARROW}", f"- {ACCEL_ARROW}", f"- {VELOCITY_LABEL}", f"- {ACCEL_LABEL}",
+                  f"- {ra.ELLIPSOID}"],
         eye_controls=_eye(compare_eye),
     )
     cmp_plots = [_plot("singularity_distance", f"distance to {seq} gimbal lock (rad)")]
@@ -150,8 +175,9 @@ def blueprint_for(
     euler: Any = None,
     seq: str = "ZYX",
     body: Body = "sensor_box",
+    injury: bool | None = None,
 ) -> rrb.Blueprint:
-    """:func:`blueprint` with the flags read off a trial, cameras aimed from ``rec``'s path and
+    """:func:`blueprint` with the flags read off a trial (``injury`` as in ``log_reconstruction``), cameras aimed from ``rec``'s path and
     each plot framed from its data (legend corner, clip range near gimbal lock)."""
     world_eye = compare_eye = framed = None
     if rec is not None:
@@ -176,4 +202,6 @@ def blueprint_for(
         world_eye=world_eye,
         compare_eye=compare_eye,
         framing=framed,
+        has_injury=ra.injury_applies(trial, injury),
+        has_uncertainty=rec is not None and ra.has_uncertainty(rec),
     )

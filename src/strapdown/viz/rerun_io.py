@@ -35,12 +35,15 @@ def save_rrd(
     body: Body = "sensor_box",
     recording_id: str | None = None,
     chunk_rows: int = CHUNK_ROWS,
+    injury: bool | None = None,
 ) -> Path:
     """Log everything to a new ``.rrd`` file with the default blueprint; return its path.
 
     The recording is written to a fresh temporary file beside ``path`` and moved over it
     only when complete (:func:`strapdown.io.atomic.atomic_output`): a killed or failed save
     leaves the previous file as it was, and a symlink planted beside it is never followed.
+
+    ``injury`` as in :func:`strapdown.viz.rerun_log.log_reconstruction` (None: by sample rate).
 
     Raises
     ------
@@ -50,14 +53,15 @@ def save_rrd(
     path = check_output_path(path)
     if euler is None:
         euler = euler_for(rec, seq)
-    layout = blueprint_for(trial, rec, truth=truth, euler=euler, seq=seq, body=body)
+    layout = blueprint_for(trial, rec, truth=truth, euler=euler, seq=seq, body=body, injury=injury)
     with atomic_output(path) as (tmp, _):
         stream = new_recording(trial.name, recording_id)
         # rerun's file sink writes by name, into the temporary file we own.
         stream.save(tmp, default_blueprint=layout)
         try:
             log_reconstruction(
-                trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, chunk_rows=chunk_rows
+                trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, chunk_rows=chunk_rows,
+                injury=injury,
             )
         finally:
             stream.flush()
@@ -75,6 +79,7 @@ def serve_grpc(
     seq: str = "ZYX",
     body: Body = "sensor_box",
     save: str | Path | None = None,
+    injury: bool | None = None,
 ) -> tuple[rr.RecordingStream, str]:
     """Host a gRPC server on 127.0.0.1 holding the recording; return ``(stream, uri)``.
 
@@ -85,11 +90,12 @@ def serve_grpc(
     if euler is None:
         euler = euler_for(rec, seq)
     if save is not None:  # atomically, on its own (a tee'd file sink would be written in place)
-        save_rrd(save, trial, rec, truth=truth, euler=euler, seq=seq, body=body)
+        save_rrd(save, trial, rec, truth=truth, euler=euler, seq=seq, body=body, injury=injury)
     stream = new_recording(trial.name)
     sink = rr.GrpcServerSink(bind_ip="127.0.0.1", port=port)
-    stream.set_sinks(sink, default_blueprint=blueprint_for(trial, rec, truth=truth, euler=euler, seq=seq, body=body))
-    log_reconstruction(trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream)
+    stream.set_sinks(sink, default_blueprint=blueprint_for(trial, rec, truth=truth, euler=euler, seq=seq, body=body,
+                                                                    injury=injury))
+    log_reconstruction(trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, injury=injury)
     stream.flush()
     return stream, sink.uri
 

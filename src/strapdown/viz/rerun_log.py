@@ -14,6 +14,8 @@ What is logged (entity paths are module constants so tests and users can rely on
     world/body/euler            static offset beside the body (attitude comparison)
     world/body/euler/frame      Transform3D rotation per sample from Euler-angle integration + mesh
     plots/...                   every time series, one entity per quantity, names + units per series
+    plots/injury/..., injury/numbers, world/body/uncertainty, world/stance, ...
+                                analysis results of impact and ZUPT trials: see :mod:`.rerun_analysis`
 
 The pose is split into a translation parent and a rotation child so the arrows hang off the
 body's position in inertial axes without repeating the position per arrow: at a million samples
@@ -32,6 +34,7 @@ import rerun as rr
 
 from .. import quaternion as quat
 from . import assets, scene
+from .rerun_analysis import has_uncertainty, injury_applies, log_injury, log_uncertainty
 from .rerun_plots import CLIPPED_KEYS, beyond, far_from_lock, framing, series_values
 from .rerun_series import CHUNK_ROWS, Sender
 
@@ -134,6 +137,7 @@ def log_reconstruction(
     body: Body = "sensor_box",
     recording: rr.RecordingStream | None = None,
     chunk_rows: int = CHUNK_ROWS,
+    injury: bool | None = None,
 ) -> None:
     """Log a trial and its reconstruction to a rerun recording.
 
@@ -158,9 +162,14 @@ def log_reconstruction(
         Target stream (default: rerun's current recording).
     chunk_rows : int
         Rows per chunk sent.
+    injury : bool or None
+        Log the injury view (HIC windows, limits, peaks, BrIC numbers).  ``None``: when the
+        trial is sampled at ≥ 1 kHz (:func:`strapdown.viz.rerun_analysis.injury_applies`).
 
     Notes
     -----
+    A reconstruction with a position envelope (``aid="zupt"`` or ``noise=``) also gets its
+    ±1σ bands, ellipsoids and stance phases (:mod:`strapdown.viz.rerun_analysis`).
     Call :func:`blueprint` for the matching layout (``save_rrd`` / ``serve_grpc`` do).
     """
     n = trial.n
@@ -234,6 +243,12 @@ def log_reconstruction(
             else:
                 idx, edge = beyond(v, limit)
                 tx.markers(series.path + BEYOND, f"beyond ±{limit:.3g}: {idx.size} ({unit})", idx, edge)
+
+    # --- analysis results: injury metrics of impact trials, envelopes and stance of ZUPT ones
+    if injury_applies(trial, injury):
+        log_injury(tx, rec)
+    if has_uncertainty(rec):
+        log_uncertainty(tx, rec, size)
 
     # --- Euler integration beside the quaternion body: attitude only ----------------------
     # The Euler body hangs off the same translation parent, offset sideways, so the two frames

@@ -147,13 +147,24 @@ class Sender:
         )
         self.send(s.path, rr.Scalars.columns, scalars=v)
 
+    def sparse_columns(self, path: str, idx: np.ndarray, make: Callable[..., Any], **arrays: np.ndarray) -> None:
+        """Rows at samples ``idx`` only (M,), one per sample: ``make(**arrays)`` with (M, …) arrays."""
+        idx = np.asarray(idx, dtype=np.int64)
+        for s in range(0, idx.size, self.rows):
+            sl = slice(s, s + self.rows)
+            rr.send_columns(path, indexes=[rr.TimeColumn("time", duration=self.ns[idx[sl]]),
+                                           rr.TimeColumn("sample", sequence=self.seq[idx[sl]])],
+                            columns=make(**{k: v[sl] for k, v in arrays.items()}), recording=self.rec)
+
+    def sparse(self, path: str, idx: np.ndarray, values: np.ndarray) -> None:
+        """Scalars at samples ``idx`` only (sparse rows); the style is logged by the caller."""
+        v = np.asarray(values, float).reshape(len(np.atleast_1d(idx)), -1)
+        self.sparse_columns(path, np.atleast_1d(idx), rr.Scalars.columns, scalars=v)
+
     def markers(self, path: str, name: str, idx: np.ndarray, values: np.ndarray) -> None:
         """Point markers at samples ``idx`` only (sparse rows: one per marked sample)."""
         rr.log(path, rr.SeriesPoints(names=[name], colors=[(200, 30, 30)], markers=["Cross"], marker_sizes=[4.0]),
                static=True, recording=self.rec)
         if idx.size == 0:
             return
-        rr.send_columns(path, indexes=[rr.TimeColumn("time", duration=self.ns[idx]),
-                                       rr.TimeColumn("sample", sequence=self.seq[idx])],
-                        columns=rr.Scalars.columns(scalars=np.asarray(values, float).reshape(-1, 1)),
-                        recording=self.rec)
+        self.sparse(path, idx, values)
