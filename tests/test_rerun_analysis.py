@@ -186,3 +186,50 @@ def test_zupt_tab_in_the_blueprint(walk):
     rec, _, _ = walk
     names = [getattr(c, "name", None) for c in _tabs(sd.viz.rerun_blueprint.blueprint_for(rec.trial, rec, euler=False))]
     assert names[-1] == "ZUPT" and "injury" not in names
+
+
+# --- accelerometer array and mount -------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def sled_array(tmp_path_factory):
+    sc = sd.scenarios.get("sled_array", rate_hz=1000.0)
+    m = sd.Mount(offset=sc.params["array_offset_m"])
+    rec = sd.reconstruct(sc.trial, sc.initial, mount=m)
+    g, readings = sd.scenarios.array_readings(sc)
+    rr.set_strict_mode(True)
+    path = rv.save_rrd(tmp_path_factory.mktemp("rrd") / "array.rrd", rec.trial, rec, euler=False, array=g)
+    return sc, rec, g, m, readings, rv.read_rrd(path)
+
+
+def test_sensor_arrows_and_lever_arm_in_body_axes(sled_array):
+    sc, rec, g, m, _, d = sled_array
+    from strapdown.viz import array_overlay as ov
+
+    pos, ax = ov.sensor_frames(g, m)
+    arrows = d[_e(ra.ARRAY_SENSORS) + " (static)"]
+    np.testing.assert_array_equal(np.asarray(arrows["Arrows3D:origins"][0], np.float32), pos.astype(np.float32))
+    np.testing.assert_array_equal(np.asarray(arrows["Arrows3D:vectors"][0], np.float32),
+                                  (ra.SENSOR_ARROW_M * ax).astype(np.float32))
+    assert arrows["Arrows3D:labels"][0] == list(g.channels)
+    line = np.asarray(d[_e(ra.MOUNT_LINE) + " (static)"]["LineStrips3D:strips"][0][0], np.float32)
+    # The mount came from the reconstruction's trial meta (no mount= keyword): sensor → body point.
+    np.testing.assert_array_equal(line, np.array([sc.params["array_offset_m"], [0, 0, 0]], np.float32))
+    # Scaled for display exactly like the body mesh, so the sensors stay on it.
+    assert d[_e(ra.ARRAY) + " (static)"]["Transform3D:scale"][0].tolist() == \
+        d[_e(rv.BODY_MESH) + " (static)"]["Transform3D:scale"][0].tolist()
+
+
+def test_no_array_entities_without_mount_or_geometry(sled):
+    assert not [k for k in sled[2] if k.startswith(_e(ra.ARRAY))]
+
+
+def test_geometry_file_named_in_the_meta_is_drawn(sled_array, tmp_path):
+    sc, rec, g, m, readings, _ = sled_array
+    from strapdown.io.array_csv import read_array, write_array
+
+    csv = tmp_path / "arr.csv"
+    write_array(csv, sc.trial.time, g, readings)
+    loaded = read_array(csv, csv.with_suffix(".json"))
+    geo, mount = ra.array_inputs(rec, loaded.trial)
+    assert geo.channels == g.channels and mount.offset.tolist() == list(sc.params["array_offset_m"])
+    np.testing.assert_array_equal(geo.positions, g.positions)

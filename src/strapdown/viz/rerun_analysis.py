@@ -29,6 +29,17 @@ ZUPT / uncertainty (logged when ``rec`` carries ``covariance_position``)::
                                                (sparse rows, inertial axes, real size)
     world/uncertainty_trail                    the M ellipsoids along the path (static)
     world/stance                               points of the path at stance samples (static)
+
+Accelerometer array and mount (logged when a mount or an array geometry is known: the
+``mount=`` / ``array=`` keywords of ``log_reconstruction``, else ``rec.trial.meta["mount"]``
+as :func:`strapdown.reconstruct` records it and ``meta["array_geometry"]``, the geometry
+JSON an array CSV was read with).  Both are rigid in body axes, so they are static children
+of the rotating body frame, scaled for display like the body mesh::
+
+    world/body/frame/array                     Transform3D(scale = the mesh's display scale)
+    world/body/frame/array/sensors             one arrow per single-axis sensor, from its position
+                                               along its axis, :data:`SENSOR_ARROW_M` long (body axes)
+    world/body/frame/array/mount               the lever arm: sensor (array origin) → body point
 """
 
 from __future__ import annotations
@@ -45,7 +56,7 @@ __all__ = [
     "IMPACT_RATE_HZ", "N_SIGMA", "injury_applies", "has_uncertainty", "log_injury", "log_uncertainty",
     "RESULTANT_G", "INJURY_OMEGA", "INJURY_ALPHA", "INJURY_TEXT", "WINDOW", "LIMIT", "PEAK",
     "POSITION_LOW", "POSITION_HIGH", "ATTITUDE_SIGMA", "STANCE_SERIES", "ELLIPSOID", "ELLIPSOID_TRAIL",
-    "STANCE_POINTS",
+    "STANCE_POINTS", "ARRAY", "ARRAY_SENSORS", "MOUNT_LINE", "SENSOR_ARROW_M", "array_inputs", "log_array",
 ]
 
 #: Trials sampled at least this fast (Hz) are taken as impact trials and get the injury view.
@@ -68,6 +79,12 @@ STANCE_SERIES = "plots/zupt/stance"
 ELLIPSOID = "world/body/uncertainty"
 ELLIPSOID_TRAIL = "world/uncertainty_trail"
 STANCE_POINTS = "world/stance"
+
+ARRAY = "world/body/frame/array"
+ARRAY_SENSORS = ARRAY + "/sensors"
+MOUNT_LINE = ARRAY + "/mount"
+#: Drawn length of a sensor's axis arrow (m, before the display scale).
+SENSOR_ARROW_M = 0.02
 
 _WINDOW_COLORS = {"hic15": (230, 120, 20), "hic36": (150, 60, 200)}
 _LIMIT_COLOR = (200, 30, 30)
@@ -186,3 +203,47 @@ def log_uncertainty(tx: Sender, rec: Any, size: float) -> dict[str, np.ndarray]:
         rr.log(STANCE_POINTS, rr.Points3D(np.asarray(rec.position, dtype=float)[st], colors=[(40, 160, 60)],
                                           radii=[0.02 * size]), static=True, recording=r)
     return geo
+
+
+def array_inputs(rec: Any, trial: Any, array: Any = None, mount: Any = None) -> tuple[Any, Any]:
+    """The (geometry, mount) to draw: the keywords when given, else what the trials' meta records.
+
+    ``mount`` comes from ``rec.trial.meta["mount"]`` (``{"rotation", "offset_m"}``, recorded by
+    :func:`strapdown.mount.body_point_trial`); the geometry from ``meta["array_geometry"]``
+    (a geometry JSON path, set by :func:`strapdown.io.array_csv.read_array`).  Either may be None.
+    """
+    from ..mount import Mount
+
+    metas = [getattr(x, "meta", None) or {} for x in (getattr(rec, "trial", None), trial)]
+    if mount is None:
+        mount = next((Mount.from_dict(m["mount"]) for m in metas if m.get("mount")), None)
+    if array is None:
+        path = next((m["array_geometry"] for m in metas if m.get("array_geometry")), None)
+        if path is not None:
+            from ..io.array_csv import read_geometry
+
+            array, _ = read_geometry(path)
+    return array, mount
+
+
+def log_array(recording: rr.RecordingStream | None, geometry: Any, mount: Any, scale: float) -> None:
+    """Static sensor arrows and the mount's lever arm in body axes (see the module docstring).
+
+    Sensor ``k`` sits at ``offset + R r_k`` with axis ``R n_k`` (body axes, m;
+    :func:`strapdown.viz.array_overlay.sensor_frames`); the lever arm runs from ``offset``
+    (the sensor / array origin) to 0 (the body point the reconstruction follows).
+    """
+    from .array_overlay import sensor_frames
+
+    r = recording
+    rr.log(ARRAY, rr.Transform3D(scale=[scale] * 3), static=True, recording=r)
+    if geometry is not None:
+        pos, ax = sensor_frames(geometry, mount)
+        rr.log(ARRAY_SENSORS, rr.Arrows3D(origins=pos, vectors=SENSOR_ARROW_M * ax, labels=list(geometry.channels),
+                                          colors=[(250, 200, 0)], radii=[0.06 * SENSOR_ARROW_M], show_labels=False),
+               static=True, recording=r)
+    if mount is not None:
+        off = np.asarray(mount.offset, dtype=float)
+        rr.log(MOUNT_LINE, rr.LineStrips3D([np.stack([off, np.zeros(3)])], colors=[(250, 120, 0)],
+                                           radii=[0.003], labels=["lever arm: sensor → body point"]),
+               static=True, recording=r)

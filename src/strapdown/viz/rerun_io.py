@@ -36,6 +36,8 @@ def save_rrd(
     recording_id: str | None = None,
     chunk_rows: int = CHUNK_ROWS,
     injury: bool | None = None,
+    array: Any = None,
+    mount: Any = None,
 ) -> Path:
     """Log everything to a new ``.rrd`` file with the default blueprint; return its path.
 
@@ -43,7 +45,7 @@ def save_rrd(
     only when complete (:func:`strapdown.io.atomic.atomic_output`): a killed or failed save
     leaves the previous file as it was, and a symlink planted beside it is never followed.
 
-    ``injury`` as in :func:`strapdown.viz.rerun_log.log_reconstruction` (None: by sample rate).
+    ``injury``, ``array`` and ``mount`` as in :func:`strapdown.viz.rerun_log.log_reconstruction`.
 
     Raises
     ------
@@ -61,7 +63,7 @@ def save_rrd(
         try:
             log_reconstruction(
                 trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, chunk_rows=chunk_rows,
-                injury=injury,
+                injury=injury, array=array, mount=mount,
             )
         finally:
             stream.flush()

@@ -34,7 +34,7 @@ import rerun as rr
 
 from .. import quaternion as quat
 from . import assets, scene
-from .rerun_analysis import has_uncertainty, injury_applies, log_injury, log_uncertainty
+from .rerun_analysis import array_inputs, has_uncertainty, injury_applies, log_array, log_injury, log_uncertainty
 from .rerun_plots import CLIPPED_KEYS, beyond, far_from_lock, framing, series_values
 from .rerun_series import CHUNK_ROWS, Sender
 
@@ -138,6 +138,8 @@ def log_reconstruction(
     recording: rr.RecordingStream | None = None,
     chunk_rows: int = CHUNK_ROWS,
     injury: bool | None = None,
+    array: Any = None,
+    mount: Any = None,
 ) -> None:
     """Log a trial and its reconstruction to a rerun recording.
 
@@ -165,6 +167,11 @@ def log_reconstruction(
     injury : bool or None
         Log the injury view (HIC windows, limits, peaks, BrIC numbers).  ``None``: when the
         trial is sampled at ≥ 1 kHz (:func:`strapdown.viz.rerun_analysis.injury_applies`).
+    array : strapdown.arrays.Geometry, optional
+        Accelerometer-array geometry to draw on the body (default: the geometry file named
+        in the trial's meta, if any).
+    mount : strapdown.Mount, optional
+        Sensor mount whose lever arm is drawn (default: ``rec.trial.meta["mount"]``).
 
     Notes
     -----
@@ -249,6 +256,9 @@ def log_reconstruction(
         log_injury(tx, rec)
     if has_uncertainty(rec):
         log_uncertainty(tx, rec, size)
+    geometry, mount = array_inputs(rec, trial, array, mount)
+    if geometry is not None or mount is not None:
+        log_array(r, geometry, mount, mesh_scale)
 
     # --- Euler integration beside the quaternion body: attitude only ----------------------
     # The Euler body hangs off the same translation parent, offset sideways, so the two frames
