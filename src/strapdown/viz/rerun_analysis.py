@@ -152,16 +152,16 @@ def log_injury(tx: Sender, rec: Any) -> dict[str, Any]:
         in_window[key] = idx
         dur = w["t2"] - w["t1"]
         mean_g = (w["value"] / dur) ** 0.4 if dur > 0 else 0.0
-        _bar(tx, WINDOW.format(key=key), f"{w['label']}: {w['t1']:.4f}–{w['t2']:.4f} s, mean {mean_g:.3g} (g)",
+        _bar(tx, WINDOW.format(key=key), f"{w['label']} over {w['t1']:.4f}–{w['t2']:.4f} s: mean {mean_g:.3g} (g)",
              _WINDOW_COLORS[key], idx, mean_g)
     for i, lim in enumerate(pd["limits"]):
         w = pd["windows"][lim["window"]]
         dur = w["t2"] - w["t1"]
         level = (lim["value"] / dur) ** 0.4 if dur > 0 else 0.0
-        _bar(tx, LIMIT.format(i=i), f"{lim['name']}: mean {level:.3g} over the window (g)", _LIMIT_COLOR,
+        _bar(tx, LIMIT.format(i=i), f"{lim['name']}: mean {level:.3g} (g)", _LIMIT_COLOR,
              in_window[lim["window"]], level)
     peaks = {p["name"]: p for p in pd["peaks"]}
-    tx.markers(RESULTANT_G + PEAK, f"{peaks['peak |a|']['name']} (kinematic, unfiltered) = "
+    tx.markers(RESULTANT_G + PEAK, f"{peaks['peak |a|']['name']} (unfiltered) = "
                f"{peaks['peak |a|']['value']:.4g} g at {peaks['peak |a|']['time_s']:.4f} s",
                np.array([_sample_of(t, peaks["peak |a|"]["time_s"])]), np.array([peaks["peak |a|"]["value"]]))
     _with_peak(tx, INJURY_OMEGA, "|ω| (rad/s)", np.linalg.norm(rec.angular_velocity, axis=1), peaks["peak |ω|"], t)
