@@ -161,6 +161,7 @@ def test_position_bands_are_plus_minus_sigma(walk):
     np.testing.assert_array_equal(low, rec.position - rec.sigma_position)
     np.testing.assert_array_equal(high, rec.position + rec.sigma_position)
     assert np.all(high - low >= 0)
+    np.testing.assert_allclose(d[_e(ra.POSITION_SIGMA)]["Scalars:scalars"], rec.sigma_position, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(d[_e(ra.ATTITUDE_SIGMA)]["Scalars:scalars"][:, 0], rec.sigma_attitude)
 
 
@@ -177,6 +178,7 @@ def test_stance_on_the_trajectory_and_as_a_series(walk):
 def test_walk_is_not_an_impact_and_sled_has_no_envelope(walk, sled):
     assert not [k for k in walk[2] if "injury" in k]
     zupt = [_e(p) for p in (ra.ELLIPSOID, ra.ELLIPSOID_TRAIL, ra.STANCE_POINTS, ra.STANCE_SERIES, ra.POSITION_LOW,
+                            ra.POSITION_SIGMA,
                             ra.POSITION_HIGH, ra.ATTITUDE_SIGMA)]
     assert all(any(k.startswith(p) for k in walk[2]) for p in zupt)
     assert not [k for k in sled[2] if any(k.startswith(p) for p in zupt)]

@@ -23,6 +23,7 @@ ZUPT / uncertainty (logged when ``rec`` carries ``covariance_position``)::
 
     plots/inertial/position/minus_sigma        p − nσ per axis (m), nσ = :data:`N_SIGMA` σ
     plots/inertial/position/plus_sigma         p + nσ per axis (m)
+    plots/zupt/position_sigma                  nσ per position axis (m): the band's half-width
     plots/zupt/attitude_sigma                  nσ attitude (rad)
     plots/zupt/stance                          1 at stance samples, 0 in swing (1)
     world/body/uncertainty                     Ellipsoids3D around the body at M picked samples
@@ -55,7 +56,8 @@ from .rerun_series import Sender, Series
 __all__ = [
     "IMPACT_RATE_HZ", "N_SIGMA", "injury_applies", "has_uncertainty", "log_injury", "log_uncertainty",
     "RESULTANT_G", "INJURY_OMEGA", "INJURY_ALPHA", "INJURY_TEXT", "WINDOW", "LIMIT", "PEAK",
-    "POSITION_LOW", "POSITION_HIGH", "ATTITUDE_SIGMA", "STANCE_SERIES", "ELLIPSOID", "ELLIPSOID_TRAIL",
+    "POSITION_LOW", "POSITION_HIGH", "POSITION_SIGMA", "ATTITUDE_SIGMA", "STANCE_SERIES", "ELLIPSOID",
+    "ELLIPSOID_TRAIL",
     "STANCE_POINTS", "ARRAY", "ARRAY_SENSORS", "MOUNT_LINE", "SENSOR_ARROW_M", "array_inputs", "log_array",
 ]
 
@@ -75,6 +77,7 @@ PEAK = "/peak"
 POSITION_LOW = "plots/inertial/position/minus_sigma"
 POSITION_HIGH = "plots/inertial/position/plus_sigma"
 ATTITUDE_SIGMA = "plots/zupt/attitude_sigma"
+POSITION_SIGMA = "plots/zupt/position_sigma"
 STANCE_SERIES = "plots/zupt/stance"
 ELLIPSOID = "world/body/uncertainty"
 ELLIPSOID_TRAIL = "world/uncertainty_trail"
@@ -187,6 +190,10 @@ def log_uncertainty(tx: Sender, rec: Any, size: float) -> dict[str, np.ndarray]:
                       ((240, 160, 150), (160, 215, 165), (160, 180, 240))), geo["position_low"])
     tx.scalars(Series(POSITION_HIGH, tuple(f"p {a} + {k} (m)" for a in "xyz"),
                       ((240, 160, 150), (160, 215, 165), (160, 180, 240))), geo["position_high"])
+    # A band of millimetres is invisible beside metres of path: its half-width gets its own plot.
+    tx.scalars(Series(POSITION_SIGMA, tuple(f"{k} {a} (m)" for a in "xyz"),
+                      ((220, 60, 50), (60, 170, 75), (50, 100, 220))),
+               0.5 * (geo["position_high"] - geo["position_low"]))
     tx.scalars(Series(ATTITUDE_SIGMA, (f"{k} attitude (rad)",), ((200, 40, 40),)), geo["attitude_band"])
     q_xyzw = quat.to_xyzw(quat.normalize(geo["quaternions"]))
     rr.log(ELLIPSOID, rr.Ellipsoids3D.from_fields(colors=[(40, 180, 120, 90)], fill_mode="MajorWireframe"),
@@ -201,7 +208,7 @@ def log_uncertainty(tx: Sender, rec: Any, size: float) -> dict[str, np.ndarray]:
         st = np.asarray(st, dtype=bool)
         tx.scalars(Series(STANCE_SERIES, ("stance (1)",), ((40, 160, 60),)), st.astype(float))
         rr.log(STANCE_POINTS, rr.Points3D(np.asarray(rec.position, dtype=float)[st], colors=[(40, 160, 60)],
-                                          radii=[0.02 * size]), static=True, recording=r)
+                                          radii=[0.06 * size]), static=True, recording=r)
     return geo
 
 

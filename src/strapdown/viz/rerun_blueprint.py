@@ -133,7 +133,7 @@ def blueprint(
         ))
     if has_uncertainty:
         plots.append(rrb.Vertical(
-            _plot("position", "position ± 1σ (m, inertial)"),
+            rrb.TimeSeriesView(origin=ra.POSITION_SIGMA, name="position 1σ per axis (m, inertial)"),
             rrb.TimeSeriesView(origin=ra.STANCE_SERIES, name="stance (1) / swing (0)"),
             rrb.TimeSeriesView(origin=ra.ATTITUDE_SIGMA, name="attitude 1σ (rad)"),
             name="ZUPT",
@@ -177,7 +177,8 @@ def blueprint_for(
     body: Body = "sensor_box",
     injury: bool | None = None,
 ) -> rrb.Blueprint:
-    """:func:`blueprint` with the flags read off a trial (``injury`` as in ``log_reconstruction``), cameras aimed from ``rec``'s path and
+    """:func:`blueprint` with the flags read off a trial (``injury`` as in ``log_reconstruction``),
+    cameras aimed from ``rec``'s path and
     each plot framed from its data (legend corner, clip range near gimbal lock)."""
     world_eye = compare_eye = framed = None
     if rec is not None:
