@@ -54,6 +54,11 @@ def test_impact_rule_is_the_sample_rate_or_the_keyword():
     assert 1.0 / np.median(np.diff(sled_trial.time)) >= ra.IMPACT_RATE_HZ
     assert ra.injury_applies(sled_trial) and not ra.injury_applies(slow)
     assert not ra.injury_applies(sled_trial, False) and ra.injury_applies(slow, True)
+    # Exactly 1 kHz counts, though 1/Δt of its decimal sample times is 999.99999…
+    khz = sd.scenarios.get("sled_array", rate_hz=1000.0).trial
+    assert 1.0 / np.median(np.diff(khz.time)) < ra.IMPACT_RATE_HZ and ra.injury_applies(khz)
+    t999 = np.arange(100) / 999.0
+    assert not ra.injury_applies(sd.Trial(t999, np.zeros((100, 3)), gyro=np.zeros((100, 3))))
 
 
 def test_resultant_g_is_the_plot_data_curve(sled):

@@ -110,7 +110,8 @@ def injury_applies(trial: Any, injury: bool | None = None) -> bool:
     t = np.asarray(trial.time, dtype=float)
     if t.size < 2:
         return False
-    return bool(1.0 / float(np.median(np.diff(t))) >= IMPACT_RATE_HZ)
+    # Relative slack: sample times of a 1 kHz file are decimal seconds, 1/Δt comes out 999.99999….
+    return bool(1.0 / float(np.median(np.diff(t))) >= IMPACT_RATE_HZ * (1 - 1e-6))
 
 
 def has_uncertainty(rec: Any) -> bool:
