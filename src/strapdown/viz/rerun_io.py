@@ -82,22 +82,26 @@ def serve_grpc(
     body: Body = "sensor_box",
     save: str | Path | None = None,
     injury: bool | None = None,
+    array: Any = None,
+    mount: Any = None,
 ) -> tuple[rr.RecordingStream, str]:
     """Host a gRPC server on 127.0.0.1 holding the recording; return ``(stream, uri)``.
 
     A viewer connects with ``rerun --connect <uri>``.  The server lives as long as the
     returned stream; ``stream.disconnect()`` shuts it down.  ``save`` also writes an .rrd
-    (with :func:`save_rrd`).
+    (with :func:`save_rrd`).  ``injury``, ``array``, ``mount`` as in :func:`save_rrd`.
     """
     if euler is None:
         euler = euler_for(rec, seq)
     if save is not None:  # atomically, on its own (a tee'd file sink would be written in place)
-        save_rrd(save, trial, rec, truth=truth, euler=euler, seq=seq, body=body, injury=injury)
+        save_rrd(save, trial, rec, truth=truth, euler=euler, seq=seq, body=body, injury=injury, array=array,
+                 mount=mount)
     stream = new_recording(trial.name)
     sink = rr.GrpcServerSink(bind_ip="127.0.0.1", port=port)
     stream.set_sinks(sink, default_blueprint=blueprint_for(trial, rec, truth=truth, euler=euler, seq=seq, body=body,
                                                                     injury=injury))
-    log_reconstruction(trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, injury=injury)
+    log_reconstruction(trial, rec, truth=truth, euler=euler, seq=seq, body=body, recording=stream, injury=injury,
+                       array=array, mount=mount)
     stream.flush()
     return stream, sink.uri
 
