@@ -97,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
     if args.accel_kind and trial.accel_kind != args.accel_kind:
         trial = trial.with_(accel_kind=args.accel_kind)
     init, kw = engine_kwargs(args, loaded)
-    rec = reconstruct(trial, init, **kw)
+    from .reconstruct import _impact_inputs
+
+    rec = reconstruct(trial, init, **kw, **_impact_inputs(args, loaded))  # an array file's or scenario's mount
     seq = args.euler_seq
     euler = False if args.no_euler else rv.euler_for(rec, seq)
     truth = loaded.truth if loaded.truth is not None and loaded.truth.time.shape == rec.time.shape else None
