@@ -68,13 +68,17 @@ def test_euler_integration_runs_in_background_and_reports():
 @pytest.mark.parametrize("channel", list(CHANNELS))
 def test_chart_data_is_finite_with_marker_at_now(channel):
     """uPlot draws nothing when a series holds NaN: every array is finite, the marker crosses at t_now."""
-    m = Model(_loaded("near_lock"), integrate_euler=sd.integrate_euler)
+    from strapdown.viz.viser_model import INJURY_CHANNEL
+
+    # Injury channels need an impact-rate trial (the 10 kHz sled, 0.3 s long).
+    name, t_now = ("sled", 0.1) if channel == INJURY_CHANNEL else ("near_lock", 1.0)
+    m = Model(_loaded(name), integrate_euler=sd.integrate_euler)
     res = m.result(m.default_settings)
     m.start_euler(res)
     t = time.monotonic()
     while res.euler is None and time.monotonic() - t < 30:
         time.sleep(0.01)
-    out = chart_data(res, channel, 1.0)
+    out = chart_data(res, channel, t_now)
     assert out is not None
     data, labels, _unit = out
     # t, the curves, two clip-mark series, the marker; all of one length and finite.
@@ -83,7 +87,7 @@ def test_chart_data_is_finite_with_marker_at_now(channel):
     tt, marker = data[0], data[-1]
     assert np.all(np.diff(tt) >= 0)
     j = int(np.flatnonzero(marker > 1)[0])  # first sample above the "now" scale [0, 1]
-    assert tt[j] == 1.0 and tt[j - 1] == 1.0 and np.all(marker[:j] == -1.0) and np.all(marker[j:] == 2.0)
+    assert tt[j] == t_now and tt[j - 1] == t_now and np.all(marker[:j] == -1.0) and np.all(marker[j:] == 2.0)
     sc = out.scale
     for col in data[1 : 1 + len(labels)]:
         assert np.all((col >= sc.lo) & (col <= sc.hi))
@@ -340,3 +344,52 @@ def test_mcap_stored_settings_apply_by_default(tmp_path):
     got = m.result(s).rec
     assert np.allclose(got.quaternion, loaded.derived["quaternion"], rtol=0, atol=1e-12)
     assert np.allclose(got.position, loaded.derived["position"], rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------- injury block and chart (sled, 10 kHz)
+@pytest.fixture(scope="module")
+def sled_result():
+    m = Model(_loaded("sled"))
+    return m, m.result(m.default_settings)
+
+
+def test_injury_block_is_the_report_of_the_result_computed_once(sled_result):
+    from strapdown.viz.viser_model import injury_applies
+    from strapdown.viz.viser_state import injury_text
+
+    m, res = sled_result
+    assert injury_applies(m.trial)
+    rep = sd.injury.report(res.rec)
+    text = injury_text(res)
+    assert text == sd.injury.numbers_markdown(rep)
+    assert f"| {rep['hic15']['value']:.1f} |" in text and text.startswith("**Injury**")
+    assert res.injury["report"]["hic15"]["value"] == rep["hic15"]["value"]
+    assert m.result(m.default_settings).injury is res.injury  # cached with the result, not recomputed
+
+
+def test_injury_chart_is_the_resultant_with_the_windows(sled_result):
+    from strapdown.viz.viser_model import INJURY_CHANNEL
+
+    _, res = sled_result
+    pd = sd.injury.plot_data(res.rec)
+    cols = CHANNELS[INJURY_CHANNEL][1](res)
+    assert cols.shape == (res.rec.n, 3)
+    np.testing.assert_array_equal(cols[:, 0], pd["resultant_g"])
+    t = res.time
+    for j, key in ((1, "hic15"), (2, "hic36")):
+        w = pd["windows"][key]
+        inside = (t >= w["t1"]) & (t <= w["t2"])
+        np.testing.assert_array_equal(cols[inside, j], pd["resultant_g"][inside])
+        assert np.all(cols[~inside, j] == 0.0) and inside.sum() == round((w["t2"] - w["t1"]) * 10_000) + 1
+    assert chart_data(res, INJURY_CHANNEL, float(t[10])) is not None
+
+
+def test_no_injury_block_below_1_khz():
+    from strapdown.viz.viser_state import injury_text
+
+    m = Model(_loaded("tumble"))  # 100 Hz
+    res = m.result(m.default_settings)
+    assert res.injury is None and injury_text(res) is None
+    from strapdown.viz.viser_model import INJURY_CHANNEL
+
+    assert chart_data(res, INJURY_CHANNEL, 0.0) is None

@@ -386,3 +386,26 @@ def test_export_plays_offline(ctx, tmp_path, artifacts):
     finally:
         page.close()
         httpd.shutdown()
+
+
+def test_sled_numbers_tab_shows_the_injury_block(ctx, artifacts):
+    import strapdown as sd
+    from strapdown.commands.common import from_scenario
+    from strapdown.viz.viser_app import ViserApp
+
+    a = ViserApp(from_scenario("sled"), host="127.0.0.1", port=0)
+    try:
+        with tab(ctx, a) as (page, view):
+            hic15 = sd.injury.report(view.result.rec)["hic15"]["value"]
+            page.get_by_role("tab", name="Numbers").click()
+            block = page.get_by_text("Injury", exact=True)
+            block.wait_for()
+            row = page.get_by_role("row").filter(has_text="HIC15")
+            row.wait_for()
+            assert f"{hic15:.1f}" in row.inner_text()
+            assert "FMVSS 208" in row.inner_text()
+            row.scroll_into_view_if_needed()
+            frames(page)
+            page.screenshot(path=str(artifacts / "viser_injury.png"))
+    finally:
+        a.stop()

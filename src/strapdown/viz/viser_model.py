@@ -21,13 +21,18 @@ from .. import quaternion as quat
 from ..trial import InputError
 from . import scene
 
-__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
+__all__ = ["Settings", "Result", "Model", "CHANNELS", "INJURY_MIN_RATE_HZ", "INJURY_CHANNEL", "injury_applies",
+           "injury_of", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
            "Reference", "reference_from_columns", "align_reference"]
 
 METHODS = ("magnus4", "rk4", "becker")
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.80665)
 STANDARD_GRAVITY = 9.80665  # m/s² per g
+# Injury metrics only for impact-rate recordings: HIC/3 ms clip resolve millisecond windows and the
+# standard CFC 1000 filter needs ≥ 4.2 kHz; below 1 kHz (walking, handheld tumbles) they mean nothing.
+INJURY_MIN_RATE_HZ = 1000.0
+INJURY_CHANNEL = "resultant acceleration (g) with HIC windows"
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,12 @@ class Result:
         Sizes and places for this result (each re-reconstruction re-fits the scene).
     drift : viser_state.DriftReport or None
         Set when the position is implausible for a body-mounted sensor.
+    injury : dict or None
+        ``{"report", "plot", "markdown"}`` of :func:`strapdown.injury.report` /
+        :func:`~strapdown.injury.plot_data` / :func:`~strapdown.injury.numbers_markdown`,
+        computed once per result, only when the trial's rate is ≥ :data:`INJURY_MIN_RATE_HZ`.
+    injury_error : str or None
+        Why the injury metrics could not be computed (shown instead of the block).
     """
 
     settings: Settings
@@ -125,6 +136,8 @@ class Result:
     truth_path: scene.DisplayPath | None = None
     layout: scene.Layout | None = None
     drift: Any = None
+    injury: dict | None = None
+    injury_error: str | None = None
     _waiters: list | None = None  # callbacks waiting for the Euler thread (None: not started)
 
     @property
@@ -184,6 +197,35 @@ CHANNELS: dict[str, tuple[tuple[str, ...], Callable[[Result], np.ndarray | None]
         "deg",
     ),
 }
+
+
+def _injury_columns(r: Result) -> np.ndarray | None:
+    """(N, 3) g: the resultant HIC acceleration, and it again inside the HIC15 / HIC36 window (0 outside)."""
+    if r.injury is None:
+        return None
+    pd = r.injury["plot"]
+    t, y = np.asarray(pd["time"], float), np.asarray(pd["resultant_g"], float)
+    cols = [y]
+    for key in ("hic15", "hic36"):
+        w = pd["windows"][key]
+        cols.append(np.where((t >= w["t1"]) & (t <= w["t2"]), y, 0.0))
+    return np.stack(cols, axis=1)
+
+
+CHANNELS[INJURY_CHANNEL] = (("|a| (g)", "HIC15 window", "HIC36 window"), _injury_columns, "g")
+
+
+def injury_applies(trial: Any) -> bool:
+    """Whether the viewer shows injury metrics for ``trial``: sample rate ≥ :data:`INJURY_MIN_RATE_HZ`."""
+    return bool(trial.n > 1 and float(trial.rate_hz) >= INJURY_MIN_RATE_HZ)
+
+
+def injury_of(rec: Any) -> dict:
+    """``{"report", "plot", "markdown"}`` of a reconstruction (:mod:`strapdown.injury`; report computed once)."""
+    from .. import injury
+
+    rep = injury.report(rec)
+    return {"report": rep, "plot": injury.plot_data(rec, rep), "markdown": injury.numbers_markdown(rep)}
 
 
 def _lower_priority() -> None:
@@ -449,6 +491,11 @@ class Model:
         res.layout = scene.layout_for(pts, res.velocity[idx], res.acceleration[idx])
         from .viser_state import drift_report
 
+        if injury_applies(rec.trial):
+            try:
+                res.injury = injury_of(rec)
+            except (InputError, ValueError) as exc:  # shown in the Numbers tab; the scene still works
+                res.injury_error = f"{type(exc).__name__}: {exc}"
         if not s.attitude_only:
             res.drift = drift_report(rec.velocity[idx], res.path.points, float(rec.time[-1] - rec.time[0]))
         return res

@@ -193,6 +193,7 @@ class ClientView:
             self.charts = [Chart(gui, first[0], plots), Chart(gui, first[1], plots)]
         with tabs.add_tab("Numbers"):
             self.numbers = gui.add_html("")
+            self.injury_md = gui.add_markdown("", visible=False)
         self._wire()
 
     def _wire(self) -> None:
@@ -646,6 +647,7 @@ class ClientView:
             self.slider.min, self.slider.max, self.slider.step = self.pb.t0, max(self.pb.t1, self.pb.t0 + dt), dt
             self.fit_camera()
             self._drift_banner(res)
+            self._injury_block(res)
             if self.mode == "Sandbox":
                 self.set_sandbox(self.sandbox)
             self.status.content = (
@@ -655,6 +657,12 @@ class ClientView:
             )
             self.lesson_md.content = self._lesson_text()
             self.render(force=True)
+
+    def _injury_block(self, res: Result) -> None:
+        """The Numbers tab's injury block for ``res`` (hidden for trials below the injury rate)."""
+        text = vs.injury_text(res)
+        self.injury_md.content = text or ""
+        self.injury_md.visible = text is not None
 
     def _drift_banner(self, res: Result) -> None:
         d = res.drift
@@ -671,5 +679,6 @@ class ClientView:
         """Once the tab's GUI exists: banner for the first result."""
         with self.lock:
             self._drift_banner(self.result)
+            self._injury_block(self.result)
             self.lesson_md.content = self._lesson_text()
 

@@ -24,7 +24,7 @@ from . import scene
 
 __all__ = [
     "SPEEDS", "STEPS", "Playback", "CameraFit", "fit_camera", "follow_camera", "DriftReport", "drift_report",
-    "lost_axis", "axis_name", "continuous_triple", "turn_body", "ChartScale", "chart_scale", "project", "nice",
+    "injury_text", "lost_axis", "axis_name", "continuous_triple", "turn_body", "ChartScale", "chart_scale", "project", "nice",
 ]
 
 SPEEDS = (0.01, 0.03, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
@@ -244,6 +244,18 @@ class DriftReport:
     max_speed: float
     extent: float
     text: str
+
+
+def injury_text(res: Any) -> str | None:
+    """Markdown of the Numbers tab's injury block for a viewer Result, or None when it does not apply.
+
+    The block is :func:`strapdown.injury.numbers_markdown` of the result's cached report; when the
+    metrics could not be computed (``res.injury_error``), one line saying why.
+    """
+    if getattr(res, "injury", None) is not None:
+        return res.injury["markdown"]
+    err = getattr(res, "injury_error", None)
+    return None if err is None else f"**Injury**: not computed ({err})"
 
 
 def drift_report(velocity: np.ndarray, position: np.ndarray, duration_s: float,
