@@ -68,12 +68,16 @@ def test_euler_integration_runs_in_background_and_reports():
 @pytest.mark.parametrize("channel", list(CHANNELS))
 def test_chart_data_is_finite_with_marker_at_now(channel):
     """uPlot draws nothing when a series holds NaN: every array is finite, the marker crosses at t_now."""
-    from strapdown.viz.viser_model import INJURY_CHANNEL
+    from strapdown.viz.viser_model import INJURY_CHANNEL, POSITION_BAND_CHANNEL
 
-    # Injury channels need an impact-rate trial (the 10 kHz sled, 0.3 s long).
-    name, t_now = ("sled", 0.1) if channel == INJURY_CHANNEL else ("near_lock", 1.0)
-    m = Model(_loaded(name), integrate_euler=sd.integrate_euler)
-    res = m.result(m.default_settings)
+    # Injury channels need an impact-rate trial (the 10 kHz sled, 0.3 s long), the band a ZUPT walk.
+    if channel == POSITION_BAND_CHANNEL:
+        m, t_now = Model(from_scenario("walk", strides=2), integrate_euler=sd.integrate_euler), 1.0
+        res = m.result(m.with_default(aid="zupt"))
+    else:
+        name, t_now = ("sled", 0.1) if channel == INJURY_CHANNEL else ("near_lock", 1.0)
+        m = Model(_loaded(name), integrate_euler=sd.integrate_euler)
+        res = m.result(m.default_settings)
     m.start_euler(res)
     t = time.monotonic()
     while res.euler is None and time.monotonic() - t < 30:
@@ -393,3 +397,93 @@ def test_no_injury_block_below_1_khz():
     from strapdown.viz.viser_model import INJURY_CHANNEL
 
     assert chart_data(res, INJURY_CHANNEL, 0.0) is None
+
+
+# ---------------------------------------------------------------- ZUPT: stance, 1σ ellipsoid, position band
+@pytest.fixture(scope="module")
+def walk_zupt():
+    m = Model(from_scenario("walk", strides=2))
+    return m, m.result(m.with_default(aid="zupt"))
+
+
+def test_zupt_setting_reaches_the_engine_and_the_geometry_is_cached(walk_zupt):
+    m, res = walk_zupt
+    assert m.engine_kwargs(res.settings, m.trial)["aid"] == "zupt" and "aid" not in m.engine_kwargs(
+        m.default_settings, m.trial)
+    assert res.rec.stance is not None and res.rec.settings["aid"] == "zupt"
+    geo = sd.zupt.uncertainty_geometry(res.rec)
+    assert set(res.uncertainty) == set(geo)
+    for key in geo:
+        np.testing.assert_array_equal(res.uncertainty[key], geo[key])
+    assert res.aid_warnings == tuple(sd.zupt.warnings_for(res.rec, type("R", (), {"position": res.truth_p})()))
+    plain = m.result(m.default_settings)
+    assert plain.uncertainty is None and plain.aid_warnings == ()
+    assert m.result(m.with_default(aid="zupt", attitude_only=True)).uncertainty is None  # no position drawn
+
+
+def test_ellipsoid_shown_is_the_geometry_item_at_or_before_the_sample(walk_zupt):
+    from strapdown.viz.viser_state import ellipsoid_at
+
+    _, res = walk_zupt
+    geo = res.uncertainty
+    idx = geo["index"]
+    j = 57
+    for k, want in ((0, 0), (int(idx[j]), j), (int(idx[j]) + 1, j), (int(idx[j + 1]) - 1, j), (res.rec.n - 1, len(idx) - 1)):
+        got, half, wxyz = ellipsoid_at(geo, k)
+        assert got == want
+        np.testing.assert_array_equal(half, geo["half_sizes"][want])
+        np.testing.assert_array_equal(wxyz, geo["quaternions"][want])
+
+
+def test_position_band_is_position_plus_minus_sigma(walk_zupt):
+    from strapdown.viz.viser_model import POSITION_BAND_CHANNEL
+
+    m, res = walk_zupt
+    labels, get, unit = CHANNELS[POSITION_BAND_CHANNEL]
+    cols = get(res)
+    p, sig = res.rec.position, res.rec.sigma_position
+    np.testing.assert_array_equal(cols[:, :3], p)
+    for a in range(3):
+        assert labels[3 + 2 * a] == f"{'xyz'[a]} − σ" and labels[4 + 2 * a] == f"{'xyz'[a]} + σ"
+        np.testing.assert_array_equal(cols[:, 3 + 2 * a], p[:, a] - sig[:, a])
+        np.testing.assert_array_equal(cols[:, 4 + 2 * a], p[:, a] + sig[:, a])
+    assert get(m.result(m.default_settings)) is None and unit == "m"
+
+
+def test_scene_draws_stance_and_the_ellipsoid_in_a_real_viser_scene(walk_zupt):
+    import viser
+
+    from strapdown.viz.viser_nodes import SceneNodes, body_mesh, sigma_label
+    from strapdown.viz.viser_state import stance_points
+
+    _, res = walk_zupt
+    st = res.rec.stance
+    pts = stance_points(res.position, st, res.path.index)
+    assert len(pts) == int(st[res.path.index].sum()) > 0
+    np.testing.assert_array_equal(pts[0], res.position[res.path.index[np.flatnonzero(st[res.path.index])[0]]])
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        n = SceneNodes(srv.scene, res.layout, body_mesh(), prefix="/t")
+        n.set_result(res)
+        geo = res.uncertainty
+        k = int(geo["index"][120]) + 2
+        n.update(k)
+        assert n.ellipsoid_item == 120
+        assert n.ellipsoid_label.text == sigma_label(geo["half_sizes"][120])
+        np.testing.assert_allclose(n.ellipsoid.position, res.position[k], rtol=0, atol=0)
+        np.testing.assert_array_equal(n.ellipsoid.wxyz, geo["quaternions"][120] / np.linalg.norm(geo["quaternions"][120]))
+        assert len(n._aid_nodes) == 2  # stance marks and the label
+    finally:
+        srv.stop()
+    assert sigma_label(np.array([0.000555262, 0.0123, 2.5])) == "1σ: 0.555 mm × 12.3 mm × 2.5 m"
+
+
+def test_banner_joins_drift_and_aid_warnings():
+    from strapdown.viz.viser_state import banner_text
+
+    w = ["warning    position is not meaningful beyond t = 3.000 s (1-sigma 2 m exceeds the trial's scale 1 m)"]
+    assert banner_text(None, ()) is None
+    assert banner_text(None, w) == "⚠ position is not meaningful beyond t = 3.000 s (1-sigma 2 m exceeds the trial's scale 1 m)"
+    d = type("D", (), {"text": "drift!"})()
+    assert banner_text(d, w).split("  \n") == ["drift!", "⚠ position is not meaningful beyond t = 3.000 s "
+                                                 "(1-sigma 2 m exceeds the trial's scale 1 m)"]

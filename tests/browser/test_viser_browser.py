@@ -409,3 +409,34 @@ def test_sled_numbers_tab_shows_the_injury_block(ctx, artifacts):
             page.screenshot(path=str(artifacts / "viser_injury.png"))
     finally:
         a.stop()
+
+
+def test_walk_zupt_checkbox_shows_stance_ellipsoid_and_band(ctx, artifacts):
+    from strapdown.commands.common import from_scenario
+    from strapdown.viz.viser_app import ViserApp
+    from strapdown.viz.viser_model import POSITION_BAND_CHANNEL
+    from strapdown.viz.viser_nodes import sigma_label
+
+    a = ViserApp(from_scenario("walk", strides=2), host="127.0.0.1", port=0)
+    try:
+        with tab(ctx, a) as (page, view):
+            page.get_by_role("tab", name="Reconstruction").click()
+            page.get_by_label("ZUPT (foot)").check()
+            _wait(lambda: view.result.settings.aid == "zupt", what="the ZUPT reconstruction")
+            geo = view.result.uncertainty
+            j = 150
+            view.seek_index(int(geo["index"][j]))
+            # Scene labels are drawn in WebGL, not the DOM: the status line is the on-screen check.
+            page.get_by_text(", ZUPT, every 1 sample(s)").wait_for()
+            assert view.nodes.ellipsoid_item == j
+            assert view.nodes.ellipsoid_label.text == sigma_label(geo["half_sizes"][j])
+            frames(page)
+            page.screenshot(path=str(artifacts / "viser_walk_zupt.png"))
+            view.charts[0].dropdown.value = POSITION_BAND_CHANNEL
+            view._show_chart(view.charts[0])
+            page.get_by_role("tab", name="Plots").click()
+            page.locator(".u-title", has_text=POSITION_BAND_CHANNEL).first.wait_for()
+            frames(page)
+            page.screenshot(path=str(artifacts / "viser_walk_zupt_band.png"))
+    finally:
+        a.stop()

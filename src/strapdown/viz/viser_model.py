@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..trial import InputError
 from . import scene
 
 __all__ = ["Settings", "Result", "Model", "CHANNELS", "INJURY_MIN_RATE_HZ", "INJURY_CHANNEL", "injury_applies",
+           "POSITION_BAND_CHANNEL",
            "injury_of", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
            "Reference", "reference_from_columns", "align_reference"]
 
@@ -65,6 +67,9 @@ class Settings:
     step : int
         Use every ``step``-th sample (1 = all): the step-size lesson, where the
         Euler-angle error grows with the step and the quaternion error does not.
+    aid : str or None
+        ``"zupt"``: zero-velocity updates for a foot-mounted IMU
+        (``reconstruct(..., aid="zupt")``), with stance phases and 1-σ envelopes.
     """
 
     method: str = "magnus4"
@@ -77,6 +82,7 @@ class Settings:
     start_s: float | None = None
     attitude_only: bool = False
     step: int = 1
+    aid: str | None = None
 
 
 @dataclass(eq=False)
@@ -119,6 +125,11 @@ class Result:
         computed once per result, only when the trial's rate is ≥ :data:`INJURY_MIN_RATE_HZ`.
     injury_error : str or None
         Why the injury metrics could not be computed (shown instead of the block).
+    uncertainty : dict or None
+        :func:`strapdown.zupt.uncertainty_geometry` of ``rec`` (1 σ) when it has
+        envelopes (``aid="zupt"``) and the position is shown.
+    aid_warnings : list of str
+        :func:`strapdown.zupt.warnings_for` lines (against the reference, if any).
     """
 
     settings: Settings
@@ -138,6 +149,8 @@ class Result:
     drift: Any = None
     injury: dict | None = None
     injury_error: str | None = None
+    uncertainty: dict | None = None
+    aid_warnings: tuple = ()
     _waiters: list | None = None  # callbacks waiting for the Euler thread (None: not started)
 
     @property
@@ -213,6 +226,20 @@ def _injury_columns(r: Result) -> np.ndarray | None:
 
 
 CHANNELS[INJURY_CHANNEL] = (("|a| (g)", "HIC15 window", "HIC36 window"), _injury_columns, "g")
+
+
+def _position_band(r: Result) -> np.ndarray | None:
+    """(N, 9) m: x, y, z, then the ±1σ band of each axis (low, high), from the uncertainty geometry."""
+    g = r.uncertainty
+    if g is None:
+        return None
+    lo, hi = g["position_low"], g["position_high"]
+    return np.concatenate([r.rec.position, np.stack([lo, hi], axis=2).reshape(len(lo), 6)], axis=1)
+
+
+POSITION_BAND_CHANNEL = "position ±1σ (ZUPT)"
+CHANNELS[POSITION_BAND_CHANNEL] = (("x", "y", "z", "x − σ", "x + σ", "y − σ", "y + σ", "z − σ", "z + σ"),
+                                   _position_band, "m")
 
 
 def injury_applies(trial: Any) -> bool:
@@ -437,6 +464,8 @@ class Model:
             kw["level_from_rest"] = True
         if s.start_s is not None:
             kw["start"] = s.start_s
+        if s.aid is not None:
+            kw["aid"] = s.aid
         return kw
 
     def _truth_for(self, rec: Any, step: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -496,6 +525,14 @@ class Model:
                 res.injury = injury_of(rec)
             except (InputError, ValueError) as exc:  # shown in the Numbers tab; the scene still works
                 res.injury_error = f"{type(exc).__name__}: {exc}"
+        if getattr(rec, "covariance_position", None) is not None and not s.attitude_only:
+            from .. import zupt
+
+            res.uncertainty = zupt.uncertainty_geometry(rec)
+            ref = None
+            if truth_p is not None and np.all(np.isfinite(truth_p)):
+                ref = SimpleNamespace(position=truth_p)  # warnings_for wants an object with .position
+            res.aid_warnings = tuple(zupt.warnings_for(rec, ref))
         if not s.attitude_only:
             res.drift = drift_report(rec.velocity[idx], res.path.points, float(rec.time[-1] - rec.time[0]))
         return res

@@ -15,9 +15,9 @@ import numpy as np
 
 from . import scene
 from .viser_model import Result
-from .viser_state import CameraFit, fit_camera, nice
+from .viser_state import CameraFit, ellipsoid_at, fit_camera, nice, stance_points
 
-__all__ = ["SceneNodes", "body_mesh", "add_shared_scene", "scene_fit", "legend_html", "LEGEND"]
+__all__ = ["SceneNodes", "sigma_label", "body_mesh", "add_shared_scene", "scene_fit", "legend_html", "LEGEND"]
 
 FAINT = (185, 190, 200)
 BRIGHT = (255, 140, 0)
@@ -27,6 +27,8 @@ RING = ((235, 150, 40), (150, 90, 210), (40, 170, 160))
 QUAT_COLOR = (90, 200, 255)
 EULER_COLOR = (240, 120, 90)
 TRUTH = (40, 40, 40)
+STANCE = (30, 150, 60)
+SIGMA = (120, 120, 240)
 
 
 def body_mesh(name: str = "sensor_box") -> list[tuple[np.ndarray, np.ndarray, tuple[int, ...]]]:
@@ -127,6 +129,10 @@ class SceneNodes:
         self._chunks: list[Any] = []
         self._shown = 0
         self._truth_path: Any = None
+        self._aid_nodes: list[Any] = []  # stance marks and the 1σ label (ZUPT results only)
+        self.ellipsoid: Any = None
+        self.ellipsoid_label: Any = None
+        self.ellipsoid_item = -1  # item of the uncertainty geometry drawn (-1: none yet)
         self.root = scene_api.add_frame(prefix, show_axes=False)
         L = layout
         b = L.body
@@ -221,6 +227,7 @@ class SceneNodes:
                 f"{p}/ref_path", res.truth_path.segments.astype(np.float32), TRUTH, thickness=1.5,
                 thickness_units="screen")
         self.ref_body.visible = res.truth_p is not None
+        self._set_aid(res)
         self.set_seq(res.settings.seq)
         has_truth = res.truth_q is not None
         for n in self.truth_nodes:
@@ -230,6 +237,40 @@ class SceneNodes:
         self.a_floor = _noise_floor(res.acceleration[res.path.index])
         self.arrow_v = L.arrow_v
         self.arrow_a = L.arrow_a
+
+    def _set_aid(self, res: Result) -> None:
+        """Stance marks on the path and the (lazily drawn) 1σ ellipsoid of a ZUPT result."""
+        for h in self._aid_nodes + [self.ellipsoid]:
+            if h is not None:
+                h.remove()
+        self._aid_nodes, self.ellipsoid, self.ellipsoid_label, self.ellipsoid_item = [], None, None, -1
+        st = getattr(res.rec, "stance", None)
+        if res.uncertainty is None:
+            return
+        p = self.prefix
+        if st is not None:
+            pts = stance_points(res.position, st, res.path.index)
+            if len(pts):
+                self._aid_nodes.append(self.api.add_point_cloud(
+                    f"{p}/stance", pts.astype(np.float32), STANCE, point_size=0.12 * self.layout.body,
+                    point_shape="circle"))
+        self.ellipsoid_label = self.api.add_label(f"{p}/sigma_label", "1σ", position=tuple(res.position[0]))
+        self._aid_nodes.append(self.ellipsoid_label)
+
+    def _update_ellipsoid(self, k: int, pos: np.ndarray) -> None:
+        geo = self.result.uncertainty
+        j, half, wxyz = ellipsoid_at(geo, k)
+        if j != self.ellipsoid_item:
+            # IcosphereHandle has no scale setter: a new size is a new node under the same name.
+            self.ellipsoid = self.api.add_icosphere(
+                f"{self.prefix}/sigma", radius=1.0, color=SIGMA, subdivisions=2, scale=tuple(float(x) for x in half),
+                wxyz=scene.unit_wxyz(wxyz), position=tuple(pos), opacity=0.35, cast_shadow=False,
+                receive_shadow=False)
+            self.ellipsoid_item = j
+            self.ellipsoid_label.text = sigma_label(half)
+        else:
+            self.ellipsoid.position = pos
+        self.ellipsoid_label.position = tuple(pos + [0.0, 0.0, 0.8 * self.layout.body])
 
     def set_seq(self, seq: str) -> None:
         """Rebuild the gimbal rings for Euler sequence ``seq`` (nested frames outer → inner)."""
@@ -311,6 +352,8 @@ class SceneNodes:
             self.ref_body.wxyz = tq
         if res.truth_p is not None and np.all(np.isfinite(res.truth_p[k])):
             self.ref_body.position = res.truth_p[k]
+        if res.uncertainty is not None:
+            self._update_ellipsoid(k, pos)
         if gimbal:
             self.set_gimbal(res.angles[k])
 
@@ -323,6 +366,14 @@ def _noise_floor(v: np.ndarray) -> float:
     m = np.linalg.norm(np.asarray(v, float), axis=1)
     m = m[np.isfinite(m)]
     return float(0.02 * np.percentile(m, 95)) + 1e-9 if m.size else 1e-9
+
+
+def sigma_label(half_sizes: np.ndarray) -> str:
+    """Label of the 1σ ellipsoid: its three half-sizes (m in, mm/m/km out, 3 significant digits)."""
+    def one(x: float) -> str:
+        return f"{x / 1000:.3g} km" if x >= 1000 else f"{x:.3g} m" if x >= 1 else f"{x * 1000:.3g} mm"
+
+    return "1σ: " + " × ".join(one(float(x)) for x in half_sizes)
 
 
 def _length(x: float) -> str:

@@ -186,6 +186,9 @@ class ClientView:
                 0.0 if s.start_s is None else s.start_s - float(tr.time[0])), min=0.0, step=0.1)
             self.attitude_only = gui.add_checkbox("Attitude only (position held at the origin)",
                                                   initial_value=s.attitude_only)
+            self.zupt = gui.add_checkbox("ZUPT (foot)", initial_value=s.aid == "zupt",
+                                         hint="Zero-velocity updates in stance (foot-mounted IMU): "
+                                              "stance marked, 1σ ellipsoid and position band")
             self.status = gui.add_markdown(f"Reconstructed with **{s.method}**.")
         plots = tabs.add_tab("Plots")
         with plots:
@@ -233,7 +236,7 @@ class ClientView:
             self.pb.loop = bool(self.loop.value)
 
         for widget in (self.method, self.seq, self.accel_kind, self.gravity, self.bias, self.rest_s, self.level,
-                       self.start_s, self.attitude_only, self.lesson_step):
+                       self.start_s, self.attitude_only, self.zupt, self.lesson_step):
             widget.on_update(lambda event: self._settings_changed() if event.client is not None else None)
 
         @self.remedy.on_click
@@ -614,6 +617,7 @@ class ClientView:
             start_s=None if start <= 0 else float(self.model.trial.time[0]) + start,
             attitude_only=bool(self.attitude_only.value),
             step=int(self.lesson_step.value),
+            aid="zupt" if self.zupt.value else None,
         )
 
     def _settings_changed(self) -> None:
@@ -653,7 +657,7 @@ class ClientView:
             self.status.content = (
                 f"Reconstructed with **{s.method}**, {s.seq}, gravity {'on' if s.gravity_on else 'off'}, "
                 f"bias {s.bias}{', levelled' if s.level else ''}"
-                f"{', attitude only' if s.attitude_only else ''}, every {s.step} sample(s)."
+                f"{', attitude only' if s.attitude_only else ''}{', ZUPT' if s.aid == 'zupt' else ''}, every {s.step} sample(s)."
             )
             self.lesson_md.content = self._lesson_text()
             self.render(force=True)
@@ -666,8 +670,10 @@ class ClientView:
 
     def _drift_banner(self, res: Result) -> None:
         d = res.drift
-        self.drift_md.visible = self.remedy.visible = d is not None
-        self.drift_md.content = d.text if d is not None else ""
+        text = vs.banner_text(d, res.aid_warnings)
+        self.drift_md.visible = text is not None
+        self.remedy.visible = d is not None
+        self.drift_md.content = text or ""
 
     def _euler_ready(self, res: Result) -> None:
         with self.lock:

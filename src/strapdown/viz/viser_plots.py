@@ -107,6 +107,13 @@ def chart_data(res: Result, channel: str, t_now: float, max_points: int = MAX_PO
     return ChartData((tt, *cols, clip_hi, clip_lo, marker), tuple(labels), unit, sc)
 
 
+def _series_style(i: int, label: str) -> dict:
+    """uPlot style of curve ``i``: a ±σ band edge takes its axis' colour, thin and dashed."""
+    if label.endswith("σ") and label[:1] in "xyz":
+        return {"label": label, "stroke": COLORS["xyz".index(label[0])], "width": 1.0, "dash": [4, 4]}
+    return {"label": label, "stroke": COLORS[i % 4], "width": 1.5}
+
+
 def _title(channel: str, cd: ChartData) -> str:
     sc = cd.scale
     if not sc.clipped or not (sc.n_above or sc.n_below):
@@ -156,7 +163,7 @@ class Chart:
         unit = out.unit
         series = (
             {"label": "t (s)"},
-            *({"label": lab, "stroke": COLORS[i % 4], "width": 1.5} for i, lab in enumerate(out.labels)),
+            *(_series_style(i, lab) for i, lab in enumerate(out.labels)),
             {"label": "clipped ↑", "stroke": CLIP_COLOR, "width": 1.0, "points": {"show": False}},
             {"label": "clipped ↓", "stroke": CLIP_COLOR, "width": 1.0, "points": {"show": False}},
             {"label": "now", "stroke": MARKER_COLOR, "width": 1.5, "scale": "now", "points": {"show": False}},

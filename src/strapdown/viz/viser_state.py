@@ -24,7 +24,7 @@ from . import scene
 
 __all__ = [
     "SPEEDS", "STEPS", "Playback", "CameraFit", "fit_camera", "follow_camera", "DriftReport", "drift_report",
-    "injury_text", "lost_axis", "axis_name", "continuous_triple", "turn_body", "ChartScale", "chart_scale", "project", "nice",
+    "injury_text", "banner_text", "ellipsoid_at", "stance_points", "lost_axis", "axis_name", "continuous_triple", "turn_body", "ChartScale", "chart_scale", "project", "nice",
 ]
 
 SPEEDS = (0.01, 0.03, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
@@ -256,6 +256,41 @@ def injury_text(res: Any) -> str | None:
         return res.injury["markdown"]
     err = getattr(res, "injury_error", None)
     return None if err is None else f"**Injury**: not computed ({err})"
+
+
+def ellipsoid_at(geo: dict, k: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """The uncertainty ellipsoid shown at sample ``k``: the last item of the geometry at or before ``k``.
+
+    Parameters
+    ----------
+    geo : dict
+        :func:`strapdown.zupt.uncertainty_geometry` (``index`` (M,), ``half_sizes`` (M, 3) m,
+        ``quaternions`` (M, 4) wxyz, ellipsoid axes → inertial).
+    k : int
+        Full-resolution sample index.
+
+    Returns
+    -------
+    j : int
+        Item index, ``max{j : index[j] ≤ k}`` (0 before the first).
+    half_sizes : (3,) m
+    wxyz : (4,)
+    """
+    j = max(int(np.searchsorted(geo["index"], k, side="right")) - 1, 0)
+    return j, np.asarray(geo["half_sizes"][j], float), np.asarray(geo["quaternions"][j], float)
+
+
+def stance_points(position: np.ndarray, stance: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Drawn stance marks (K, 3) m: the displayed path samples ``index`` that are in stance."""
+    idx = np.asarray(index)
+    return np.asarray(position, float)[idx][np.asarray(stance, bool)[idx]]
+
+
+def banner_text(drift: Any, warnings: Any = ()) -> str | None:
+    """Markdown of the drift banner: the drift report's text, then each aid warning line; None if neither."""
+    lines = [drift.text] if drift is not None else []
+    lines += [f"⚠ {w.removeprefix('warning').strip()}" for w in warnings]
+    return "  \n".join(lines) if lines else None
 
 
 def drift_report(velocity: np.ndarray, position: np.ndarray, duration_s: float,
