@@ -487,3 +487,37 @@ def test_banner_joins_drift_and_aid_warnings():
     d = type("D", (), {"text": "drift!"})()
     assert banner_text(d, w).split("  \n") == ["drift!", "⚠ position is not meaningful beyond t = 3.000 s "
                                                  "(1-sigma 2 m exceeds the trial's scale 1 m)"]
+
+
+# ---------------------------------------------------------------- accelerometer array and mount (sled_array)
+def test_array_trial_draws_sensor_arrows_and_the_mount_line():
+    import viser
+
+    from strapdown.viz.array_overlay import mount_line, sensor_arrows
+    from strapdown.viz.viser_nodes import SceneNodes, body_mesh
+
+    m = Model(_loaded("sled_array"))
+    np.testing.assert_array_equal(m.mount.offset, [0.02, 0.0, 0.09])
+    assert m.array_geometry.k == 9 and m.engine_kwargs(m.default_settings, m.trial)["mount"] is m.mount
+    res = m.result(m.default_settings)
+    assert res.array[0] is m.array_geometry and res.array[1] is m.mount
+    # Reconstructed as `strapdown reconstruct` does: the body point (head CG) behind the mount.
+    want = sd.reconstruct(m.trial, m.initial, gravity=m.gravity, mount=m.mount)
+    np.testing.assert_array_equal(res.rec.position, want.position)
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        n = SceneNodes(srv.scene, res.layout, body_mesh(), prefix="/a")
+        n.set_result(res)
+        k = 1234
+        n.update(k)
+        o, v = sensor_arrows(res.rec, m.array_geometry, m.mount, indices=[k], length_m=0.25 * res.layout.body)
+        np.testing.assert_array_equal(n.sensors.points[:, 0], o[0].astype(np.float32))
+        np.testing.assert_array_equal(n.sensors.points[:, 1], (o[0] + v[0]).astype(np.float32))
+        a, b = mount_line(res.rec, m.mount, indices=[k])
+        np.testing.assert_array_equal(n.mount_line.points[0], np.stack([a[0], b[0]]).astype(np.float32))
+        # The lever arm is the mount offset turned into inertial axes: its length is |offset|.
+        assert np.linalg.norm(a[0] - b[0]) == pytest.approx(np.hypot(0.02, 0.09), rel=1e-12)
+    finally:
+        srv.stop()
+    plain = Model(_loaded("sled")).result(Settings())
+    assert plain.array is None

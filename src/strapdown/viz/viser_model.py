@@ -130,6 +130,9 @@ class Result:
         envelopes (``aid="zupt"``) and the position is shown.
     aid_warnings : list of str
         :func:`strapdown.zupt.warnings_for` lines (against the reference, if any).
+    array : tuple or None
+        ``(strapdown.arrays.Geometry or None, strapdown.Mount)`` when the trial
+        came with a mount (array files, ``sled_array``): drawn as sensor arrows and the lever arm.
     """
 
     settings: Settings
@@ -151,6 +154,7 @@ class Result:
     injury_error: str | None = None
     uncertainty: dict | None = None
     aid_warnings: tuple = ()
+    array: tuple | None = None
     _waiters: list | None = None  # callbacks waiting for the Euler thread (None: not started)
 
     @property
@@ -253,6 +257,23 @@ def injury_of(rec: Any) -> dict:
 
     rep = injury.report(rec)
     return {"report": rep, "plot": injury.plot_data(rec, rep), "markdown": injury.numbers_markdown(rep)}
+
+
+def _mount_and_geometry(meta: dict) -> tuple[Any, Any]:
+    """The mount and array geometry a file or scenario carries (``meta["mount"]`` / ``meta["params"]``), or None.
+
+    As ``strapdown reconstruct`` reads them: the reconstruction then follows the body point.
+    """
+    from ..arrays import Geometry
+    from ..mount import Mount
+
+    params = meta.get("params") or {}
+    mount = Mount.from_dict(meta.get("mount") or params.get("mount"))
+    arr = params.get("array") or (meta.get("array") or {}).get("geometry")
+    geo = None
+    if isinstance(arr, dict) and "positions_m" in arr and "axes" in arr:
+        geo = Geometry(arr["positions_m"], arr["axes"], arr.get("channels"))
+    return mount, geo
 
 
 def _lower_priority() -> None:
@@ -435,6 +456,7 @@ class Model:
             level=bool(eng.get("level_from_rest", False)),
             start_s=None if eng.get("start") is None else float(eng["start"]),
         )
+        self.mount, self.array_geometry = _mount_and_geometry(meta)
         self.layout: scene.Layout | None = None
 
     @property
@@ -466,6 +488,8 @@ class Model:
             kw["start"] = s.start_s
         if s.aid is not None:
             kw["aid"] = s.aid
+        if self.mount is not None:
+            kw["mount"] = self.mount
         return kw
 
     def _truth_for(self, rec: Any, step: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -520,6 +544,8 @@ class Model:
         res.layout = scene.layout_for(pts, res.velocity[idx], res.acceleration[idx])
         from .viser_state import drift_report
 
+        if self.mount is not None and not s.attitude_only:
+            res.array = (self.array_geometry, self.mount)
         if injury_applies(rec.trial):
             try:
                 res.injury = injury_of(rec)

@@ -28,6 +28,8 @@ QUAT_COLOR = (90, 200, 255)
 EULER_COLOR = (240, 120, 90)
 TRUTH = (40, 40, 40)
 STANCE = (30, 150, 60)
+SENSOR = (0, 120, 120)
+MOUNT = (200, 60, 200)
 SIGMA = (120, 120, 240)
 
 
@@ -133,6 +135,8 @@ class SceneNodes:
         self.ellipsoid: Any = None
         self.ellipsoid_label: Any = None
         self.ellipsoid_item = -1  # item of the uncertainty geometry drawn (-1: none yet)
+        self.sensors: Any = None  # accelerometer-array arrows (arrays with a mount only)
+        self.mount_line: Any = None
         self.root = scene_api.add_frame(prefix, show_axes=False)
         L = layout
         b = L.body
@@ -228,6 +232,7 @@ class SceneNodes:
                 thickness_units="screen")
         self.ref_body.visible = res.truth_p is not None
         self._set_aid(res)
+        self._set_array(res)
         self.set_seq(res.settings.seq)
         has_truth = res.truth_q is not None
         for n in self.truth_nodes:
@@ -256,6 +261,35 @@ class SceneNodes:
                     point_shape="circle"))
         self.ellipsoid_label = self.api.add_label(f"{p}/sigma_label", "1σ", position=tuple(res.position[0]))
         self._aid_nodes.append(self.ellipsoid_label)
+
+    def _set_array(self, res: Result) -> None:
+        """Sensor arrows and the mount's lever arm (sensor → body point) of an array trial."""
+        for h in (self.sensors, self.mount_line):
+            if h is not None:
+                h.remove()
+        self.sensors = self.mount_line = None
+        if res.array is None:
+            return
+        geo, _mount = res.array
+        if geo is not None:
+            self.sensors = self.api.add_arrows(f"{self.prefix}/sensors", np.zeros((geo.k, 2, 3), np.float32), SENSOR,
+                                               shaft_radius=0.01 * self.layout.body, head_radius=0.025 * self.layout.body,
+                                               head_length=0.06 * self.layout.body)
+        self.mount_line = self.api.add_line_segments(f"{self.prefix}/mount_line", np.zeros((1, 2, 3), np.float32),
+                                                     MOUNT, thickness=3.0, thickness_units="screen")
+
+    def array_points(self, k: int) -> tuple[np.ndarray | None, np.ndarray]:
+        """(K, 2, 3) arrow start/end of the sensors (or None) and (1, 2, 3) mount line at sample ``k``, m."""
+        from .array_overlay import mount_line, sensor_arrows
+
+        res = self.result
+        geo, mount = res.array
+        arrows = None
+        if geo is not None:
+            o, v = sensor_arrows(res.rec, geo, mount, indices=[k], length_m=0.25 * self.layout.body)
+            arrows = np.stack([o[0], o[0] + v[0]], axis=1)
+        a, b = mount_line(res.rec, mount, indices=[k])
+        return arrows, np.stack([a, b], axis=1)
 
     def _update_ellipsoid(self, k: int, pos: np.ndarray) -> None:
         geo = self.result.uncertainty
@@ -354,6 +388,11 @@ class SceneNodes:
             self.ref_body.position = res.truth_p[k]
         if res.uncertainty is not None:
             self._update_ellipsoid(k, pos)
+        if res.array is not None:
+            arrows, line = self.array_points(k)
+            if arrows is not None:
+                self.sensors.points = arrows.astype(np.float32)
+            self.mount_line.points = line.astype(np.float32)
         if gimbal:
             self.set_gimbal(res.angles[k])
 
