@@ -68,13 +68,21 @@ def test_euler_integration_runs_in_background_and_reports():
 @pytest.mark.parametrize("channel", list(CHANNELS))
 def test_chart_data_is_finite_with_marker_at_now(channel):
     """uPlot draws nothing when a series holds NaN: every array is finite, the marker crosses at t_now."""
-    m = Model(_loaded("near_lock"), integrate_euler=sd.integrate_euler)
-    res = m.result(m.default_settings)
+    from strapdown.viz.viser_model import INJURY_CHANNEL, POSITION_BAND_CHANNEL
+
+    # Injury channels need an impact-rate trial (the 10 kHz sled, 0.3 s long), the band a ZUPT walk.
+    if channel == POSITION_BAND_CHANNEL:
+        m, t_now = Model(from_scenario("walk", strides=2), integrate_euler=sd.integrate_euler), 1.0
+        res = m.result(m.with_default(aid="zupt"))
+    else:
+        name, t_now = ("sled", 0.1) if channel == INJURY_CHANNEL else ("near_lock", 1.0)
+        m = Model(_loaded(name), integrate_euler=sd.integrate_euler)
+        res = m.result(m.default_settings)
     m.start_euler(res)
     t = time.monotonic()
     while res.euler is None and time.monotonic() - t < 30:
         time.sleep(0.01)
-    out = chart_data(res, channel, 1.0)
+    out = chart_data(res, channel, t_now)
     assert out is not None
     data, labels, _unit = out
     # t, the curves, two clip-mark series, the marker; all of one length and finite.
@@ -83,7 +91,7 @@ def test_chart_data_is_finite_with_marker_at_now(channel):
     tt, marker = data[0], data[-1]
     assert np.all(np.diff(tt) >= 0)
     j = int(np.flatnonzero(marker > 1)[0])  # first sample above the "now" scale [0, 1]
-    assert tt[j] == 1.0 and tt[j - 1] == 1.0 and np.all(marker[:j] == -1.0) and np.all(marker[j:] == 2.0)
+    assert tt[j] == t_now and tt[j - 1] == t_now and np.all(marker[:j] == -1.0) and np.all(marker[j:] == 2.0)
     sc = out.scale
     for col in data[1 : 1 + len(labels)]:
         assert np.all((col >= sc.lo) & (col <= sc.hi))
@@ -340,3 +348,176 @@ def test_mcap_stored_settings_apply_by_default(tmp_path):
     got = m.result(s).rec
     assert np.allclose(got.quaternion, loaded.derived["quaternion"], rtol=0, atol=1e-12)
     assert np.allclose(got.position, loaded.derived["position"], rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------- injury block and chart (sled, 10 kHz)
+@pytest.fixture(scope="module")
+def sled_result():
+    m = Model(_loaded("sled"))
+    return m, m.result(m.default_settings)
+
+
+def test_injury_block_is_the_report_of_the_result_computed_once(sled_result):
+    from strapdown.viz.viser_model import injury_applies
+    from strapdown.viz.viser_state import injury_text
+
+    m, res = sled_result
+    assert injury_applies(m.trial)
+    rep = sd.injury.report(res.rec)
+    text = injury_text(res)
+    assert text == sd.injury.numbers_markdown(rep)
+    assert f"| {rep['hic15']['value']:.1f} |" in text and text.startswith("**Injury**")
+    assert res.injury["report"]["hic15"]["value"] == rep["hic15"]["value"]
+    assert m.result(m.default_settings).injury is res.injury  # cached with the result, not recomputed
+
+
+def test_injury_chart_is_the_resultant_with_the_windows(sled_result):
+    from strapdown.viz.viser_model import INJURY_CHANNEL
+
+    _, res = sled_result
+    pd = sd.injury.plot_data(res.rec)
+    cols = CHANNELS[INJURY_CHANNEL][1](res)
+    assert cols.shape == (res.rec.n, 3)
+    np.testing.assert_array_equal(cols[:, 0], pd["resultant_g"])
+    t = res.time
+    for j, key in ((1, "hic15"), (2, "hic36")):
+        w = pd["windows"][key]
+        inside = (t >= w["t1"]) & (t <= w["t2"])
+        np.testing.assert_array_equal(cols[inside, j], pd["resultant_g"][inside])
+        assert np.all(cols[~inside, j] == 0.0) and inside.sum() == round((w["t2"] - w["t1"]) * 10_000) + 1
+    assert chart_data(res, INJURY_CHANNEL, float(t[10])) is not None
+
+
+def test_no_injury_block_below_1_khz():
+    from strapdown.viz.viser_state import injury_text
+
+    m = Model(_loaded("tumble"))  # 100 Hz
+    res = m.result(m.default_settings)
+    assert res.injury is None and injury_text(res) is None
+    from strapdown.viz.viser_model import INJURY_CHANNEL
+
+    assert chart_data(res, INJURY_CHANNEL, 0.0) is None
+
+
+# ---------------------------------------------------------------- ZUPT: stance, 1σ ellipsoid, position band
+@pytest.fixture(scope="module")
+def walk_zupt():
+    m = Model(from_scenario("walk", strides=2))
+    return m, m.result(m.with_default(aid="zupt"))
+
+
+def test_zupt_setting_reaches_the_engine_and_the_geometry_is_cached(walk_zupt):
+    m, res = walk_zupt
+    assert m.engine_kwargs(res.settings, m.trial)["aid"] == "zupt" and "aid" not in m.engine_kwargs(
+        m.default_settings, m.trial)
+    assert res.rec.stance is not None and res.rec.settings["aid"] == "zupt"
+    geo = sd.zupt.uncertainty_geometry(res.rec)
+    assert set(res.uncertainty) == set(geo)
+    for key in geo:
+        np.testing.assert_array_equal(res.uncertainty[key], geo[key])
+    assert res.aid_warnings == tuple(sd.zupt.warnings_for(res.rec, type("R", (), {"position": res.truth_p})()))
+    plain = m.result(m.default_settings)
+    assert plain.uncertainty is None and plain.aid_warnings == ()
+    assert m.result(m.with_default(aid="zupt", attitude_only=True)).uncertainty is None  # no position drawn
+
+
+def test_ellipsoid_shown_is_the_geometry_item_at_or_before_the_sample(walk_zupt):
+    from strapdown.viz.viser_state import ellipsoid_at
+
+    _, res = walk_zupt
+    geo = res.uncertainty
+    idx = geo["index"]
+    j = 57
+    for k, want in ((0, 0), (int(idx[j]), j), (int(idx[j]) + 1, j), (int(idx[j + 1]) - 1, j), (res.rec.n - 1, len(idx) - 1)):
+        got, half, wxyz = ellipsoid_at(geo, k)
+        assert got == want
+        np.testing.assert_array_equal(half, geo["half_sizes"][want])
+        np.testing.assert_array_equal(wxyz, geo["quaternions"][want])
+
+
+def test_position_band_is_position_plus_minus_sigma(walk_zupt):
+    from strapdown.viz.viser_model import POSITION_BAND_CHANNEL
+
+    m, res = walk_zupt
+    labels, get, unit = CHANNELS[POSITION_BAND_CHANNEL]
+    cols = get(res)
+    p, sig = res.rec.position, res.rec.sigma_position
+    np.testing.assert_array_equal(cols[:, :3], p)
+    for a in range(3):
+        assert labels[3 + 2 * a] == f"{'xyz'[a]} − σ" and labels[4 + 2 * a] == f"{'xyz'[a]} + σ"
+        np.testing.assert_array_equal(cols[:, 3 + 2 * a], p[:, a] - sig[:, a])
+        np.testing.assert_array_equal(cols[:, 4 + 2 * a], p[:, a] + sig[:, a])
+    assert get(m.result(m.default_settings)) is None and unit == "m"
+
+
+def test_scene_draws_stance_and_the_ellipsoid_in_a_real_viser_scene(walk_zupt):
+    import viser
+
+    from strapdown.viz.viser_nodes import SceneNodes, body_mesh, sigma_label
+    from strapdown.viz.viser_state import stance_points
+
+    _, res = walk_zupt
+    st = res.rec.stance
+    pts = stance_points(res.position, st, res.path.index)
+    assert len(pts) == int(st[res.path.index].sum()) > 0
+    np.testing.assert_array_equal(pts[0], res.position[res.path.index[np.flatnonzero(st[res.path.index])[0]]])
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        n = SceneNodes(srv.scene, res.layout, body_mesh(), prefix="/t")
+        n.set_result(res)
+        geo = res.uncertainty
+        k = int(geo["index"][120]) + 2
+        n.update(k)
+        assert n.ellipsoid_item == 120
+        assert n.ellipsoid_label.text == sigma_label(geo["half_sizes"][120])
+        np.testing.assert_allclose(n.ellipsoid.position, res.position[k], rtol=0, atol=0)
+        np.testing.assert_array_equal(n.ellipsoid.wxyz, geo["quaternions"][120] / np.linalg.norm(geo["quaternions"][120]))
+        assert len(n._aid_nodes) == 2  # stance marks and the label
+    finally:
+        srv.stop()
+    assert sigma_label(np.array([0.000555262, 0.0123, 2.5])) == "1σ: 0.555 mm × 12.3 mm × 2.5 m"
+
+
+def test_banner_joins_drift_and_aid_warnings():
+    from strapdown.viz.viser_state import banner_text
+
+    w = ["warning    position is not meaningful beyond t = 3.000 s (1-sigma 2 m exceeds the trial's scale 1 m)"]
+    assert banner_text(None, ()) is None
+    assert banner_text(None, w) == "⚠ position is not meaningful beyond t = 3.000 s (1-sigma 2 m exceeds the trial's scale 1 m)"
+    d = type("D", (), {"text": "drift!"})()
+    assert banner_text(d, w).split("  \n") == ["drift!", "⚠ position is not meaningful beyond t = 3.000 s "
+                                                 "(1-sigma 2 m exceeds the trial's scale 1 m)"]
+
+
+# ---------------------------------------------------------------- accelerometer array and mount (sled_array)
+def test_array_trial_draws_sensor_arrows_and_the_mount_line():
+    import viser
+
+    from strapdown.viz.array_overlay import mount_line, sensor_arrows
+    from strapdown.viz.viser_nodes import SceneNodes, body_mesh
+
+    m = Model(_loaded("sled_array"))
+    np.testing.assert_array_equal(m.mount.offset, [0.02, 0.0, 0.09])
+    assert m.array_geometry.k == 9 and m.engine_kwargs(m.default_settings, m.trial)["mount"] is m.mount
+    res = m.result(m.default_settings)
+    assert res.array[0] is m.array_geometry and res.array[1] is m.mount
+    # Reconstructed as `strapdown reconstruct` does: the body point (head CG) behind the mount.
+    want = sd.reconstruct(m.trial, m.initial, gravity=m.gravity, mount=m.mount)
+    np.testing.assert_array_equal(res.rec.position, want.position)
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        n = SceneNodes(srv.scene, res.layout, body_mesh(), prefix="/a")
+        n.set_result(res)
+        k = 1234
+        n.update(k)
+        o, v = sensor_arrows(res.rec, m.array_geometry, m.mount, indices=[k], length_m=0.25 * res.layout.body)
+        np.testing.assert_array_equal(n.sensors.points[:, 0], o[0].astype(np.float32))
+        np.testing.assert_array_equal(n.sensors.points[:, 1], (o[0] + v[0]).astype(np.float32))
+        a, b = mount_line(res.rec, m.mount, indices=[k])
+        np.testing.assert_array_equal(n.mount_line.points[0], np.stack([a[0], b[0]]).astype(np.float32))
+        # The lever arm is the mount offset turned into inertial axes: its length is |offset|.
+        assert np.linalg.norm(a[0] - b[0]) == pytest.approx(np.hypot(0.02, 0.09), rel=1e-12)
+    finally:
+        srv.stop()
+    plain = Model(_loaded("sled")).result(Settings())
+    assert plain.array is None

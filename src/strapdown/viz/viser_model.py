@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
@@ -21,13 +22,19 @@ from .. import quaternion as quat
 from ..trial import InputError
 from . import scene
 
-__all__ = ["Settings", "Result", "Model", "CHANNELS", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
+__all__ = ["Settings", "Result", "Model", "CHANNELS", "INJURY_MIN_RATE_HZ", "INJURY_CHANNEL", "injury_applies",
+           "POSITION_BAND_CHANNEL",
+           "injury_of", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
            "Reference", "reference_from_columns", "align_reference"]
 
 METHODS = ("magnus4", "rk4", "becker")
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.80665)
 STANDARD_GRAVITY = 9.80665  # m/s² per g
+# Injury metrics only for impact-rate recordings: HIC/3 ms clip resolve millisecond windows and the
+# standard CFC 1000 filter needs ≥ 4.2 kHz; below 1 kHz (walking, handheld tumbles) they mean nothing.
+INJURY_MIN_RATE_HZ = 1000.0
+INJURY_CHANNEL = "resultant acceleration (g) with HIC windows"
 
 
 @dataclass(frozen=True)
@@ -60,6 +67,9 @@ class Settings:
     step : int
         Use every ``step``-th sample (1 = all): the step-size lesson, where the
         Euler-angle error grows with the step and the quaternion error does not.
+    aid : str or None
+        ``"zupt"``: zero-velocity updates for a foot-mounted IMU
+        (``reconstruct(..., aid="zupt")``), with stance phases and 1-σ envelopes.
     """
 
     method: str = "magnus4"
@@ -72,6 +82,7 @@ class Settings:
     start_s: float | None = None
     attitude_only: bool = False
     step: int = 1
+    aid: str | None = None
 
 
 @dataclass(eq=False)
@@ -108,6 +119,20 @@ class Result:
         Sizes and places for this result (each re-reconstruction re-fits the scene).
     drift : viser_state.DriftReport or None
         Set when the position is implausible for a body-mounted sensor.
+    injury : dict or None
+        ``{"report", "plot", "markdown"}`` of :func:`strapdown.injury.report` /
+        :func:`~strapdown.injury.plot_data` / :func:`~strapdown.injury.numbers_markdown`,
+        computed once per result, only when the trial's rate is ≥ :data:`INJURY_MIN_RATE_HZ`.
+    injury_error : str or None
+        Why the injury metrics could not be computed (shown instead of the block).
+    uncertainty : dict or None
+        :func:`strapdown.zupt.uncertainty_geometry` of ``rec`` (1 σ) when it has
+        envelopes (``aid="zupt"``) and the position is shown.
+    aid_warnings : list of str
+        :func:`strapdown.zupt.warnings_for` lines (against the reference, if any).
+    array : tuple or None
+        ``(strapdown.arrays.Geometry or None, strapdown.Mount)`` when the trial
+        came with a mount (array files, ``sled_array``): drawn as sensor arrows and the lever arm.
     """
 
     settings: Settings
@@ -125,6 +150,11 @@ class Result:
     truth_path: scene.DisplayPath | None = None
     layout: scene.Layout | None = None
     drift: Any = None
+    injury: dict | None = None
+    injury_error: str | None = None
+    uncertainty: dict | None = None
+    aid_warnings: tuple = ()
+    array: tuple | None = None
     _waiters: list | None = None  # callbacks waiting for the Euler thread (None: not started)
 
     @property
@@ -184,6 +214,66 @@ CHANNELS: dict[str, tuple[tuple[str, ...], Callable[[Result], np.ndarray | None]
         "deg",
     ),
 }
+
+
+def _injury_columns(r: Result) -> np.ndarray | None:
+    """(N, 3) g: the resultant HIC acceleration, and it again inside the HIC15 / HIC36 window (0 outside)."""
+    if r.injury is None:
+        return None
+    pd = r.injury["plot"]
+    t, y = np.asarray(pd["time"], float), np.asarray(pd["resultant_g"], float)
+    cols = [y]
+    for key in ("hic15", "hic36"):
+        w = pd["windows"][key]
+        cols.append(np.where((t >= w["t1"]) & (t <= w["t2"]), y, 0.0))
+    return np.stack(cols, axis=1)
+
+
+CHANNELS[INJURY_CHANNEL] = (("|a| (g)", "HIC15 window", "HIC36 window"), _injury_columns, "g")
+
+
+def _position_band(r: Result) -> np.ndarray | None:
+    """(N, 9) m: x, y, z, then the ±1σ band of each axis (low, high), from the uncertainty geometry."""
+    g = r.uncertainty
+    if g is None:
+        return None
+    lo, hi = g["position_low"], g["position_high"]
+    return np.concatenate([r.rec.position, np.stack([lo, hi], axis=2).reshape(len(lo), 6)], axis=1)
+
+
+POSITION_BAND_CHANNEL = "position ±1σ (ZUPT)"
+CHANNELS[POSITION_BAND_CHANNEL] = (("x", "y", "z", "x − σ", "x + σ", "y − σ", "y + σ", "z − σ", "z + σ"),
+                                   _position_band, "m")
+
+
+def injury_applies(trial: Any) -> bool:
+    """Whether the viewer shows injury metrics for ``trial``: sample rate ≥ :data:`INJURY_MIN_RATE_HZ`."""
+    return bool(trial.n > 1 and float(trial.rate_hz) >= INJURY_MIN_RATE_HZ)
+
+
+def injury_of(rec: Any) -> dict:
+    """``{"report", "plot", "markdown"}`` of a reconstruction (:mod:`strapdown.injury`; report computed once)."""
+    from .. import injury
+
+    rep = injury.report(rec)
+    return {"report": rep, "plot": injury.plot_data(rec, rep), "markdown": injury.numbers_markdown(rep)}
+
+
+def _mount_and_geometry(meta: dict) -> tuple[Any, Any]:
+    """The mount and array geometry a file or scenario carries (``meta["mount"]`` / ``meta["params"]``), or None.
+
+    As ``strapdown reconstruct`` reads them: the reconstruction then follows the body point.
+    """
+    from ..arrays import Geometry
+    from ..mount import Mount
+
+    params = meta.get("params") or {}
+    mount = Mount.from_dict(meta.get("mount") or params.get("mount"))
+    arr = params.get("array") or (meta.get("array") or {}).get("geometry")
+    geo = None
+    if isinstance(arr, dict) and "positions_m" in arr and "axes" in arr:
+        geo = Geometry(arr["positions_m"], arr["axes"], arr.get("channels"))
+    return mount, geo
 
 
 def _lower_priority() -> None:
@@ -366,6 +456,7 @@ class Model:
             level=bool(eng.get("level_from_rest", False)),
             start_s=None if eng.get("start") is None else float(eng["start"]),
         )
+        self.mount, self.array_geometry = _mount_and_geometry(meta)
         self.layout: scene.Layout | None = None
 
     @property
@@ -395,6 +486,10 @@ class Model:
             kw["level_from_rest"] = True
         if s.start_s is not None:
             kw["start"] = s.start_s
+        if s.aid is not None:
+            kw["aid"] = s.aid
+        if self.mount is not None:
+            kw["mount"] = self.mount
         return kw
 
     def _truth_for(self, rec: Any, step: int) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -449,6 +544,21 @@ class Model:
         res.layout = scene.layout_for(pts, res.velocity[idx], res.acceleration[idx])
         from .viser_state import drift_report
 
+        if self.mount is not None and not s.attitude_only:
+            res.array = (self.array_geometry, self.mount)
+        if injury_applies(rec.trial):
+            try:
+                res.injury = injury_of(rec)
+            except (InputError, ValueError) as exc:  # shown in the Numbers tab; the scene still works
+                res.injury_error = f"{type(exc).__name__}: {exc}"
+        if getattr(rec, "covariance_position", None) is not None and not s.attitude_only:
+            from .. import zupt
+
+            res.uncertainty = zupt.uncertainty_geometry(rec)
+            ref = None
+            if truth_p is not None and np.all(np.isfinite(truth_p)):
+                ref = SimpleNamespace(position=truth_p)  # warnings_for wants an object with .position
+            res.aid_warnings = tuple(zupt.warnings_for(rec, ref))
         if not s.attitude_only:
             res.drift = drift_report(rec.velocity[idx], res.path.points, float(rec.time[-1] - rec.time[0]))
         return res
