@@ -41,12 +41,7 @@ def synthesize_array(name: str, output: str | Path, **params: Any) -> Path:
     """
     from ..io.array_csv import write_array
 
-    try:
-        sc = scenarios.get(name, **params)
-    except KeyError as exc:
-        raise InputError(str(exc.args[0])) from None
-    except TypeError as exc:
-        raise InputError(f"scenario {name!r}: {exc}") from None
+    sc = scenarios.get(name, **params)  # InputError for an unknown name or parameter
     if "array" not in sc.params:
         raise InputError(f"scenario {name!r} has no accelerometer array: synth writes MCAP for it; "
                          "give an output ending in .mcap")
@@ -94,12 +89,7 @@ def synthesize(name: str, output: str | Path, method: str = "magnus4", euler_seq
     from ..io.mcap import write_mcap
     from ..reconstruct import reconstruct
 
-    try:
-        sc = scenarios.get(name, **params)
-    except KeyError as exc:
-        raise InputError(str(exc.args[0])) from None
-    except TypeError as exc:
-        raise InputError(f"scenario {name!r}: {exc}") from None
+    sc = scenarios.get(name, **params)  # InputError for an unknown name or parameter
     from ..mount import Mount
 
     mount = Mount.from_dict(sc.params.get("mount"))  # array scenarios: trial at the array origin, truth at the CG

@@ -272,7 +272,7 @@ def _mount_and_geometry(meta: dict) -> tuple[Any, Any]:
     arr = params.get("array") or (meta.get("array") or {}).get("geometry")
     geo = None
     if isinstance(arr, dict) and "positions_m" in arr and "axes" in arr:
-        geo = Geometry(arr["positions_m"], arr["axes"], arr.get("channels"))
+        geo = Geometry(arr["positions_m"], arr["axes"], tuple(arr.get("channels") or ()))
     return mount, geo
 
 

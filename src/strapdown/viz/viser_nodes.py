@@ -283,6 +283,7 @@ class SceneNodes:
         from .array_overlay import mount_line, sensor_arrows
 
         res = self.result
+        assert res is not None and res.array is not None  # drawn only once a result with an array is shown
         geo, mount = res.array
         arrows = None
         if geo is not None:
@@ -292,6 +293,7 @@ class SceneNodes:
         return arrows, np.stack([a, b], axis=1)
 
     def _update_ellipsoid(self, k: int, pos: np.ndarray) -> None:
+        assert self.result is not None and self.result.uncertainty is not None  # called only with a ZUPT result
         geo = self.result.uncertainty
         j, half, wxyz = ellipsoid_at(geo, k)
         if j != self.ellipsoid_item:
