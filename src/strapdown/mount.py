@@ -27,21 +27,13 @@ from typing import Any
 import numpy as np
 
 from . import quaternion as quat
-from .trial import InitialState, InputError, Trial
+from .trial import InitialState, InputError, Trial, check_vector
 
 __all__ = ["Mount", "PointKinematics", "body_point_trial", "point_kinematics"]
 
 
 def _vec(name: str, v: Any, size: int) -> np.ndarray:
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"mount {name} is not numeric: {exc}") from None
-    if a.shape != (size,):
-        raise InputError(f"mount {name} must have shape ({size},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"mount {name} is not finite: {a.tolist()}")
-    return a
+    return check_vector(f"mount {name}", v, size)
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,7 +35,7 @@ from .aids import detect_rest, gyro_bias as _gyro_bias, level_orientation
 from .constants import DEFAULT_GRAVITY, DEFAULT_METHOD, METHODS, STANDARD_GRAVITY
 from .grid import check_steps
 from .results import Reconstruction
-from .trial import InitialState, InputError, Trial
+from .trial import InitialState, InputError, Trial, check_vector
 
 __all__ = ["Reconstruction", "reconstruct", "integrate_euler", "STANDARD_GRAVITY", "DEFAULT_GRAVITY"]
 
@@ -226,15 +226,6 @@ class _Pipeline:
             self.tick(i, 5, c0)
 
 
-def _vec(name: str, v: Sequence[float] | np.ndarray, size: int = 3) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
-    if a.shape != (size,):
-        raise InputError(f"{name} must have shape ({size},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name} is not finite: {a.tolist()}")
-    return a
-
-
 def _prepare(
     trial: Trial,
     initial: InitialState | None,
@@ -249,7 +240,7 @@ def _prepare(
     initial = InitialState() if initial is None else initial
     if not isinstance(initial, InitialState):
         raise InputError(f"initial must be a strapdown.InitialState, got {type(initial).__name__}")
-    g = _vec("gravity", gravity)
+    g = check_vector("gravity", gravity)
     gn = float(np.linalg.norm(g)) or STANDARD_GRAVITY
     info: dict[str, Any] = {}
     window = None
@@ -266,7 +257,7 @@ def _prepare(
             raise InputError(f"gyro_bias must be a (3,) rad/s vector, 'rest' or None, got {gyro_bias!r}")
         bias = _gyro_bias(trial, window, gn)
     elif gyro_bias is not None:
-        bias = _vec("gyro_bias", gyro_bias)
+        bias = check_vector("gyro_bias", gyro_bias)
     else:
         bias = None
     if bias is not None:

@@ -55,6 +55,22 @@ def _vectors(name: str, a: Any, n: int | None, source: str | None) -> np.ndarray
     return a
 
 
+def check_vector(label: str, v: Any, size: int = 3) -> np.ndarray:
+    """``v`` as a new finite float array of shape ``(size,)``, or :class:`InputError` naming ``label``.
+
+    One check for every fixed-size vector a user gives (initial state, gravity, mount).
+    """
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{label} is not numeric: {exc}") from None
+    if a.shape != (size,):
+        raise InputError(f"{label} must have shape ({size},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{label} is not finite: {a.tolist()}")
+    return a
+
+
 def check_time(t: Any, source: str | None = None, name: str = "time") -> np.ndarray:
     """Validate a time vector (s): 1-D, finite, at least 2 samples, strictly increasing."""
     try:
@@ -221,14 +237,7 @@ class InitialState:
             v = getattr(self, name)
             if v is None:
                 continue
-            try:
-                a = np.array(v, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise InputError(f"initial {name} is not numeric: {exc}") from None
-            if a.shape != (size,):
-                raise InputError(f"initial {name} must have shape ({size},), got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise InputError(f"initial {name} is not finite: {a.tolist()}")
+            a = check_vector(f"initial {name}", v, size)
             a.setflags(write=False)
             object.__setattr__(self, name, a)
         qn = float(np.linalg.norm(self.orientation))
