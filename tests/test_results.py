@@ -1,5 +1,7 @@
 """Results are read-only, optional results live in extras, the data types have one home."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,22 @@ def test_timings_report_every_step():
     sd.reconstruct(sd.scenarios.get("sled").trial, timings=tim)
     assert set(tim) == {"step1", "step2", "step3", "step4", "step5", "total"}
     assert all(v >= 0.0 for v in tim.values())
+
+
+def test_direction_cosines_are_built_from_the_quaternions_on_first_use_bit_for_bit():
+    from strapdown import quaternion as quat
+
+    sc = sd.scenarios.get("tumble")
+    rec = sd.reconstruct(sc.trial, sc.initial)
+    assert rec.__dict__["_dcm_value"] is None  # not computed by the reconstruction
+    copy = rec.with_extras(note=1.0)
+    assert copy.__dict__["_dcm_value"] is None  # nor by a copy
+    c = rec.dcm
+    assert np.array_equal(c, quat.dcm_from_quaternion(rec.quaternion))
+    assert c.shape == (rec.n, 3, 3) and not c.flags.writeable and rec.dcm is c
+    # Orthonormal and equal to the truth's rotation, as stored DCMs were.
+    assert np.max(np.abs(np.einsum("nji,njk->nik", c, c) - np.eye(3))) <= 4 * np.finfo(float).eps
+    assert np.max(np.abs(c - quat.dcm_from_quaternion(sc.truth.quaternion))) <= 1e-9
+    given = np.broadcast_to(np.eye(3), (rec.n, 3, 3))
+    kept = dataclasses.replace(rec, dcm=given)
+    assert np.array_equal(kept.dcm, given) and not kept.dcm.flags.writeable

@@ -125,3 +125,23 @@ def test_trials_of_two_to_nine_samples_reconstruct(n):
     np.testing.assert_allclose(ang, 0.5 * t, rtol=0, atol=1e-15)
     np.testing.assert_allclose(rec.position, 0.0, atol=1e-15)
     assert all(np.isfinite(getattr(rec, f)).all() for f in ("velocity", "acceleration", "dcm"))
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_an_overflow_in_step_4_of_a_later_span_names_that_sample(workers):
+    """Rotating (1.7e308, 1.7e308, 0) by 45° about z overflows in y: step 4, at the spike's own sample."""
+    from strapdown import spans
+
+    n = 3 * spans.SPAN_SAMPLES + 100
+    k = 2 * spans.SPAN_SAMPLES + 1234  # inside the third span, not at a span edge
+    t = np.arange(n) * 1e-3
+    f = np.tile([0.0, 0.0, 9.80665], (n, 1))
+    f[k] = [1.7e308, 1.7e308, 0.0]
+    q45 = (np.cos(np.pi / 8), 0.0, 0.0, np.sin(np.pi / 8))
+    trial = sd.Trial(t, f, gyro=np.zeros((n, 3)), name="spike")
+    with pytest.raises(sd.InputError, match=rf"^spike: step 4 \(inertial axes\) is not finite \(overflow\) at sample {k} "
+                                            rf"\(t = {t[k]:.9g} s\) \(inertial acceleration\)"):
+        sd.reconstruct(trial, sd.InitialState(orientation=q45), workers=workers)
+    f[k] = [1.7e308, 0.0, 0.0]  # the same spike along x alone stays finite in step 4 and overflows in step 5
+    with pytest.raises(sd.InputError, match=r"^spike: step 5 \(velocity and position\) is not finite"):
+        sd.reconstruct(trial.with_(accel=f), sd.InitialState(orientation=q45), workers=workers)

@@ -65,7 +65,6 @@ class _Pipeline:
         self.omega, self.alpha = f3(), f3()
         self.quaternion = np.empty((n, 4), order="F")
         self.quaternion_norm = np.empty(n)
-        self.dcm9 = np.empty((3, 3, n))
         self.acceleration, self.velocity, self.position = f3(), f3(), f3()
         self.angular_velocity, self.angular_acceleration = f3(), f3()
         self.euler_seq = euler_seq
@@ -168,12 +167,15 @@ class _Pipeline:
             left = self.left[i]
             if left is not None:
                 quat.multiply(left, q, out=q)
-            self.flag(i, 2, q, o)
             c0 = self.tick(i, 2, c0)
             # Step 3: direction cosines (and |q|), Euler angles of the chosen sequence.
-            frames.dcm_from_quaternion(q, out=self.dcm9[:, :, o : e + 1], norm_out=self.quaternion_norm[o : e + 1])
-            c = np.moveaxis(self.dcm9[:, :, o : e + 1], -1, 0)
-            self.flag(i, 3, self.quaternion_norm[o : e + 1], o, " (|q|² overflows)")
+            # The span's DCMs are a temporary (rec.dcm rebuilds them from q when asked): see results.py.
+            c = frames.dcm_from_quaternion(q, norm_out=self.quaternion_norm[o : e + 1])
+            # Finiteness is checked where it is cheap and complete: |q| is non-finite wherever q is,
+            # and a cumulative sum wherever one of its terms is; the row-by-row search runs only then.
+            if not np.isfinite(self.quaternion_norm[o : e + 1].sum()):
+                self.flag(i, 2, q, o)
+                self.flag(i, 3, self.quaternion_norm[o : e + 1], o, " (|q|² overflows)")
             if self.euler is not None and self.euler_seq is not None:
                 euler.angles_from_dcm(c, q, self.euler_seq, out=self.euler[o : e + 1])
             c0 = self.tick(i, 3, c0)
@@ -189,7 +191,6 @@ class _Pipeline:
             self.acceleration[o : e + 1] = acc[o - a : e + 1 - a]
             self.flag(i, 4, self.angular_velocity[o : e + 1], o)
             self.flag(i, 4, self.angular_acceleration[o : e + 1], o)
-            self.flag(i, 4, self.acceleration[o : e + 1], o, " (inertial acceleration)")
             c0 = self.tick(i, 4, c0)
             # Step 5: velocity and position relative to sample s (absolute after chaining).
             translation.velocity_position(self.t[a:b], acc, s - a, e - a,
@@ -197,6 +198,8 @@ class _Pipeline:
             if i == 0:
                 self.velocity[0] = 0.0
                 self.position[0] = 0.0
+            if not np.isfinite(self.position[e]).all():  # p sums Δp, which sums v, which sums the acceleration
+                self.flag(i, 4, self.acceleration[o : e + 1], o, " (inertial acceleration)")
             self.tick(i, 5, c0)
 
     def chain_translation(self, v0: np.ndarray, p0: np.ndarray) -> None:
@@ -221,8 +224,9 @@ class _Pipeline:
                 if v0[k] != 0.0:
                     p[:, k] += v0[k] * dt
                 p[:, k] += p0[k]
-            self.flag(i, 5, v, o)
-            self.flag(i, 5, p, o)
+            if not (np.isfinite(v[-1]).all() and np.isfinite(p[-1]).all()):
+                self.flag(i, 5, v, o)
+                self.flag(i, 5, p, o)
             self.tick(i, 5, c0)
 
 
@@ -443,7 +447,7 @@ def reconstruct(
         acceleration=p.acceleration,
         quaternion=p.quaternion,
         quaternion_norm=p.quaternion_norm,
-        dcm=np.moveaxis(p.dcm9, -1, 0),
+        dcm=None,  # from the quaternions on first use
         angular_velocity=p.angular_velocity,
         angular_acceleration=p.angular_acceleration,
         angular_velocity_body=p.omega,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping
+from typing import Any, Mapping, overload
 
 import numpy as np
 
@@ -12,7 +12,7 @@ from .trial import InitialState, Trial
 
 __all__ = ["Reconstruction"]
 
-_ARRAYS = ("time", "position", "velocity", "acceleration", "quaternion", "quaternion_norm", "dcm",
+_ARRAYS = ("time", "position", "velocity", "acceleration", "quaternion", "quaternion_norm",
            "angular_velocity", "angular_acceleration", "angular_velocity_body", "angular_acceleration_body",
            "gravity")
 
@@ -22,6 +22,40 @@ def _readonly(a: Any) -> Any:
         a = a.view()
         a.setflags(write=False)
     return a
+
+
+class _DirectionCosines:
+    """The ``dcm`` field: stored when given, else ``R(q/|q|)`` of the quaternions, computed on first use.
+
+    The reconstruction computes direction cosines span by span for steps 3 and 4
+    but does not keep them: at 1e6 samples the (N, 3, 3) array is 72 MB of stores
+    and page faults (about 8 % of the run), and it is a pure function of the
+    stored quaternions, so it is rebuilt with the same function, bit for bit,
+    when asked for.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name + "_value"
+
+    @overload
+    def __get__(self, obj: None, objtype: Any = None) -> "_DirectionCosines": ...
+    @overload
+    def __get__(self, obj: object, objtype: Any = None) -> np.ndarray: ...
+
+    def __get__(self, obj: Any, objtype: Any = None) -> Any:
+        if obj is None:
+            return self
+        c = obj.__dict__.get(self.slot)
+        if c is None:
+            from .quaternion import dcm_from_quaternion
+
+            c = _readonly(dcm_from_quaternion(obj.quaternion))
+            obj.__dict__[self.slot] = c
+        return c
+
+    def __set__(self, obj: Any, value: "np.ndarray | _DirectionCosines | None") -> None:
+        # The descriptor itself arrives as the field's default when ``dcm`` is not passed.
+        obj.__dict__[self.slot] = None if value is None or value is self else _readonly(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,7 +74,8 @@ class Reconstruction:
     acceleration : (N, 3) m/s², kinematic (gravity removed)
     quaternion : (N, 4) wxyz, as integrated: its norm is carried, not renormalised
     quaternion_norm : (N,) |q|, the integrator's norm diagnostic (1 for a unit q₀ and exact arithmetic)
-    dcm : (N, 3, 3) body → inertial, ``v_i = dcm @ v_b``, orthonormal (rotation of q/|q|)
+    dcm : (N, 3, 3) body → inertial, ``v_i = dcm @ v_b``, orthonormal (rotation of q/|q|);
+        computed from the quaternions on first use unless passed (keyword only)
     angular_velocity, angular_acceleration : (N, 3) rad/s, rad/s², inertial axes
     angular_velocity_body, angular_acceleration_body : (N, 3) rad/s, rad/s², body axes
     method : str
@@ -68,7 +103,7 @@ class Reconstruction:
     acceleration: np.ndarray
     quaternion: np.ndarray
     quaternion_norm: np.ndarray
-    dcm: np.ndarray
+    dcm: _DirectionCosines = field(default=_DirectionCosines(), kw_only=True)
     angular_velocity: np.ndarray
     angular_acceleration: np.ndarray
     angular_velocity_body: np.ndarray
@@ -99,7 +134,9 @@ class Reconstruction:
         clash = [k for k in values if k in self.__dataclass_fields__ or hasattr(type(self), k)]
         if clash:
             raise ValueError(f"extras may not shadow Reconstruction attributes: {', '.join(clash)}")
-        return replace(self, extras={**self.extras, **values}, _cache=dict(self._cache))
+        # The stored dcm (None until asked for) is handed on as is, so a copy does not compute it.
+        return replace(self, extras={**self.extras, **values}, _cache=dict(self._cache),
+                       dcm=self.__dict__.get("_dcm_value"))
 
     @property
     def n(self) -> int:
