@@ -53,7 +53,7 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
 import strapdown as sd  # noqa: E402
-from strapdown import attitude, quaternion as quat  # noqa: E402
+from strapdown import attitude, compiled, quaternion as quat  # noqa: E402
 from strapdown.sampled import node_derivative  # noqa: E402
 
 import peers as peer_mod  # noqa: E402
@@ -88,6 +88,19 @@ def sd_full(trial: sd.Trial, init: sd.InitialState, gravity, method: str = "magn
     rec = sd.reconstruct(trial, init, method=method, gravity=gravity, timings=timings)
     rec.euler("ZYX")
     return rec
+
+
+def sd_full_numpy(trial: sd.Trial, init: sd.InitialState, gravity):
+    """:func:`sd_full` with the compiled quaternion products switched off (same results, numpy only)."""
+    old = os.environ.get("STRAPDOWN_COMPILED")
+    os.environ["STRAPDOWN_COMPILED"] = "0"
+    try:
+        return sd_full(trial, init, gravity)
+    finally:
+        if old is None:
+            del os.environ["STRAPDOWN_COMPILED"]
+        else:
+            os.environ["STRAPDOWN_COMPILED"] = old
 
 
 def sd_attitude(trial: sd.Trial, init: sd.InitialState, method: str = "magnus4") -> np.ndarray:
@@ -160,13 +173,15 @@ def bench_speed(n: int, repeats: int, n_loop: int, loop_repeats: int, avail: dic
             p = peer_mod.PEERS[name]
             p.run(p.prepare(small.trial, small.initial, small.gravity))
             inputs[name] = p.prepare(trial, init, g)
-    times: dict[str, list[float]] = {"sd_full": [], "sd_att": [], "pyins": [], "vqf": []}
+    sd_full_numpy(small.trial, small.initial, small.gravity)
+    times: dict[str, list[float]] = {"sd_full": [], "sd_full_np": [], "sd_att": [], "pyins": [], "vqf": []}
     stages: list[dict[str, float]] = []
     for _ in range(repeats):
         stages.append({})
         times["sd_full"].append(timed(lambda: sd_full(trial, init, g, timings=stages[-1]), "sd_full"))
         if "pyins" in inputs:
             times["pyins"].append(timed(lambda: peer_mod.PEERS["pyins"].run(inputs["pyins"]), "pyins"))
+        times["sd_full_np"].append(timed(lambda: sd_full_numpy(trial, init, g), "sd_full_np"))
         times["sd_att"].append(timed(lambda: sd_attitude(trial, init)))
         if "vqf" in inputs:
             times["vqf"].append(timed(lambda: peer_mod.PEERS["vqf"].run(inputs["vqf"])))
@@ -219,7 +234,12 @@ def speed_table(sp: dict, avail: dict[str, str | None]) -> tuple[list[str], list
 
     sd_full_ps = med["sd_full"] / n
     sd_att_ps = med["sd_att"] / n
-    row("full (attitude, velocity, position, Euler)", "strapdown magnus4", n, med["sd_full"], key="sd_full")
+    compiled_on = compiled.wanted(n)
+    row("full (attitude, velocity, position, Euler)",
+        "strapdown magnus4" + (" (compiled products)" if compiled_on else ""), n, med["sd_full"], key="sd_full")
+    if med.get("sd_full_np") is not None:
+        row("full (attitude, velocity, position, Euler)", "strapdown magnus4, numpy only", n, med["sd_full_np"],
+            sd_full_ps, key="sd_full_np")
     if avail["pyins"] is None:
         row("full (attitude, velocity, position, Euler)", "pyins (numba)", n, med["pyins"], sd_full_ps, key="pyins")
     else:
@@ -241,11 +261,15 @@ def speed_table(sp: dict, avail: dict[str, str | None]) -> tuple[list[str], list
         f"strapdown's attitude on that prefix: {sd_short_ps * 1e6:.2f} µs/sample."
     )
     paired = []
-    for peer, ref in (("pyins", "sd_full"), ("vqf", "sd_att")):
+    notes.append(
+        "strapdown's quaternion products run compiled (numba) when numba is loaded already — here by pyins — "
+        "or the trial has ≥ {:,} samples; results are bit for bit the same either way "
+        "(STRAPDOWN_COMPILED=0 is the 'numpy only' row)".format(compiled.COMPILED_MIN_SAMPLES))
+    for peer, ref in (("pyins", "sd_full"), ("pyins", "sd_full_np"), ("vqf", "sd_att")):
         a, b = sp["all"][peer], sp["all"][ref]
         if a and len(a) == len(b):
             rs = [x / y for x, y in zip(a, b)]
-            paired.append(f"{peer} ×{statistics.median(rs):.1f} (range ×{min(rs):.1f}–×{max(rs):.1f}; "
+            paired.append(f"{peer}/{ref} ×{statistics.median(rs):.1f} (range ×{min(rs):.1f}–×{max(rs):.1f}; "
                           f"ratio of best times ×{min(a) / min(b):.1f})")
     if paired:
         notes.append("ratio per interleaved repeat, median: " + ", ".join(paired))
@@ -253,7 +277,9 @@ def speed_table(sp: dict, avail: dict[str, str | None]) -> tuple[list[str], list
     if cpu.get("pyins") and cpu.get("sd_full"):
         a, b = statistics.median(cpu["pyins"]), statistics.median(cpu["sd_full"])
         notes.append(f"CPU seconds (process time, all threads; robust when other jobs share the cores), median: "
-                     f"strapdown {b:.3f}, pyins {a:.3f}: pyins uses ×{a / b:.1f} the CPU of strapdown")
+                     f"strapdown {b:.3f}, pyins {a:.3f}: pyins uses ×{a / b:.1f} the CPU of strapdown"
+                     + (f" (numpy only {statistics.median(cpu['sd_full_np']):.3f}: "
+                        f"×{a / statistics.median(cpu['sd_full_np']):.1f})" if cpu.get("sd_full_np") else ""))
     # Targets.
     if avail["pyins"] is None and med["pyins"]:
         r = med["pyins"] / med["sd_full"]

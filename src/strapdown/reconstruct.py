@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import angular, attitude, euler, frames, spans, translation
+from . import angular, attitude, compiled, euler, frames, spans, translation
 from . import mount as _mount
 from . import quaternion as quat
 from .aids import detect_rest, gyro_bias as _gyro_bias, level_orientation
@@ -61,6 +61,8 @@ class _Pipeline:
         self.t, self.omega_in, self.alpha_in, self.from_alpha = t, omega, alpha_meas, from_alpha
         self.acc_b, self.accel_kind, self.g, self.method, self.q0 = acc_b, accel_kind, g, method, q0
         self.spans = spans_
+        # numba builds of the quaternion products where they pay (same bits either way): see compiled.py.
+        self.compiled = compiled.wanted(n)
         f3 = lambda: np.empty((n, 3), order="F")  # noqa: E731
         self.omega, self.alpha = f3(), f3()
         self.quaternion = np.empty((n, 4), order="F")
@@ -137,7 +139,8 @@ class _Pipeline:
             rates = attitude.BodyRates(tt, w, al, self.from_alpha)
             dq = attitude.increments(rates, self.method)[s - a : e - a]
             start = self.q0 if i == 0 else _IDENTITY
-            quat.cumulative_product(start, dq, out=self.quaternion[o : e + 1], include_first=(i == 0))
+            product = compiled.cumulative_product if self.compiled else quat.cumulative_product
+            product(start, dq, out=self.quaternion[o : e + 1], include_first=(i == 0))
             self.tick(i, 2, c0)
 
     def chain_attitude(self) -> None:
@@ -166,7 +169,10 @@ class _Pipeline:
             q = self.quaternion[o : e + 1]
             left = self.left[i]
             if left is not None:
-                quat.multiply(left, q, out=q)
+                if self.compiled:
+                    compiled.left_multiply(left, q)
+                else:
+                    quat.multiply(left, q, out=q)
             c0 = self.tick(i, 2, c0)
             # Step 3: direction cosines (and |q|), Euler angles of the chosen sequence.
             # The span's DCMs are a temporary (rec.dcm rebuilds them from q when asked): see results.py.
