@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import quaternion as quat
+from .constants import STANDARD_GRAVITY
 from .trial import InputError, Trial
 
 __all__ = ["detect_rest", "check_rest", "gyro_bias", "level_orientation"]
@@ -43,7 +44,7 @@ def _motion(trial: Trial, g: float) -> np.ndarray:
     return moving
 
 
-def detect_rest(trial: Trial, gravity_m_s2: float = 9.80665, min_duration_s: float = 0.5) -> tuple[float, float]:
+def detect_rest(trial: Trial, gravity_m_s2: float = STANDARD_GRAVITY, min_duration_s: float = 0.5) -> tuple[float, float]:
     """The rest window at the start of a trial, ``(t_start, t_end)`` in s.
 
     Raises :class:`InputError` when the trial does not start with at least
@@ -76,7 +77,7 @@ def _window_indices(trial: Trial, window: tuple[float, float]) -> np.ndarray:
     return idx
 
 
-def check_rest(trial: Trial, window: tuple[float, float], gravity_m_s2: float = 9.80665) -> np.ndarray:
+def check_rest(trial: Trial, window: tuple[float, float], gravity_m_s2: float = STANDARD_GRAVITY) -> np.ndarray:
     """Indices of ``window`` (s); :class:`InputError` if the body moves in it (naming the sample)."""
     idx = _window_indices(trial, window)
     moving = _motion(trial.slice(int(idx[0]), int(idx[-1]) + 1), gravity_m_s2)
@@ -89,7 +90,7 @@ def check_rest(trial: Trial, window: tuple[float, float], gravity_m_s2: float = 
     return idx
 
 
-def gyro_bias(trial: Trial, window: tuple[float, float] | None = None, gravity_m_s2: float = 9.80665) -> np.ndarray:
+def gyro_bias(trial: Trial, window: tuple[float, float] | None = None, gravity_m_s2: float = STANDARD_GRAVITY) -> np.ndarray:
     """Mean gyro output (rad/s, body axes, shape (3,)) over a rest window (detected when None)."""
     if trial.gyro is None:
         raise InputError(f"{trial.name or 'trial'}: gyro bias needs a 'gyro' channel")

@@ -46,13 +46,14 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from .constants import STANDARD_GRAVITY
 from .trial import InputError
 
 __all__ = ["run", "expand_inputs", "trial_names", "options_argv", "process_trial", "SUMMARY_FIELDS", "READABLE"]
 
 STATE_DIR = ".strapdown-batch"
 MANIFEST_VERSION = 1
-G0 = 9.80665
+G0 = STANDARD_GRAVITY  # for peaks in g
 #: File suffixes a folder input contributes (what :func:`strapdown.read` dispatches on).
 READABLE = (".csv", ".mcap", ".parquet", ".h5", ".mme")  # a folder's files taken as trials; other suffixes by name or glob
 

@@ -28,9 +28,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .constants import STANDARD_GRAVITY
+
 __all__ = ["envelope", "figures", "key_numbers", "render_html", "write_report", "LOCK_ZONE_RAD"]
 
-G0 = 9.80665
+G0 = STANDARD_GRAVITY  # for peaks in g
 #: Euler angles are shaded where the distance to gimbal lock is below this (rad, 10°).
 LOCK_ZONE_RAD = np.radians(10.0)
 BINS = 1500  # horizontal bins of a drawn curve (≈ the figure's width in pixels at 200 dpi)

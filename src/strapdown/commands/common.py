@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import quaternion as quat
 from .. import scenarios
+from ..constants import ACCEL_KINDS
 from ..io import Loaded, read
 from ..trial import InputError
 
@@ -52,7 +53,7 @@ def add_input_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--units", default=None, metavar="Q=UNIT[,Q=UNIT]",
                    help="units of columns whose file declares none, e.g. 'gyro=deg/s,accel=g,time=ms' "
                    "(quantities time, accel, gyro, angacc, mag); a declared unit that disagrees is an error")
-    g.add_argument("--accel-kind", choices=("specific_force", "kinematic"), default=None,
+    g.add_argument("--accel-kind", choices=ACCEL_KINDS, default=None,
                    help="what the acceleration columns mean (default: as the file says, else specific_force)")
     g.add_argument("--topic", default=None, help="MCAP: IMU topic to read when there are several")
     g.add_argument("--columns", default=None, metavar="KEY=COL[;COL;COL],...",

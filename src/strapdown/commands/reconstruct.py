@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import METHODS
 from ..euler import SEQUENCES
 from ..io import write
 from ..reconstruct import DEFAULT_GRAVITY, reconstruct
@@ -31,7 +32,7 @@ def _floats(n: int):
 def add_engine_options(p: argparse.ArgumentParser) -> None:
     """Method, initial state, gravity and real-data aids (shared with the viewers)."""
     g = p.add_argument_group("reconstruction")
-    g.add_argument("--method", choices=("magnus4", "rk4", "becker"), default=None,
+    g.add_argument("--method", choices=METHODS, default=None,
                    help="attitude method (default: the file's own, else magnus4)")
     g.add_argument("--euler-seq", default="ZYX", choices=SEQUENCES, metavar="SEQ",
                    help="Euler sequence, scipy style: upper case intrinsic, lower case extrinsic (default ZYX)")

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import scenarios
+from ..constants import METHODS
 from ..trial import InputError
 
 __all__ = ["register", "run", "synthesize", "RECORDINGS", "synthesize_array", "ARRAY_RECORDINGS"]
@@ -155,7 +156,7 @@ def register(subparsers) -> None:
     p.add_argument("--duration", type=float, default=None, metavar="S", help="duration (s)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="other scenario parameter, e.g. --param half_angle_deg=5 (repeatable)")
-    p.add_argument("--method", default="magnus4", choices=("magnus4", "rk4", "becker"),
+    p.add_argument("--method", default="magnus4", choices=METHODS,
                    help="integrator of the stored reconstruction")
     p.add_argument("--euler-seq", default="ZYX", help="Euler sequence of the Euler channels (scipy string)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")

@@ -20,10 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
+
 __all__ = ["ACCEL_UNITS", "accel_in", "sensor_frames", "sensor_arrows", "mount_line"]
 
 #: Display units of acceleration: name → m/s² per unit.
-ACCEL_UNITS = {"m/s^2": 1.0, "g": 9.80665}
+ACCEL_UNITS = {"m/s^2": 1.0, "g": STANDARD_GRAVITY}
 
 
 def accel_in(values: np.ndarray, unit: str = "m/s^2") -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import quaternion as quat
+from ..constants import METHODS  # re-exported for the panel
 from ..trial import InputError
 from . import scene
 
@@ -27,7 +28,6 @@ __all__ = ["Settings", "Result", "Model", "CHANNELS", "INJURY_MIN_RATE_HZ", "INJ
            "injury_of", "METHODS", "SEQUENCES", "DEFAULT_GRAVITY", "stored_engine_options",
            "Reference", "reference_from_columns", "align_reference"]
 
-METHODS = ("magnus4", "rk4", "becker")
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.80665)
 STANDARD_GRAVITY = 9.80665  # m/s² per g
