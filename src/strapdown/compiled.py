@@ -37,6 +37,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .quaternion import _mul4
+
 __all__ = ["COMPILED_MIN_SAMPLES", "wanted", "cumulative_product", "left_multiply"]
 
 #: Samples from which one reconstruction repays numba's import (≈ 0.3 s) when numba is not loaded yet.
@@ -59,27 +61,9 @@ def wanted(n: int) -> bool:
 
 
 # ---------------------------------------------------------------------------- the loops
-# Each product is written exactly as strapdown.quaternion._mul4 evaluates it
-# (w = aw·bw, then −= ax·bx, −= ay·by, −= az·bz, …), so the rounding is the same.
 def _mul_rows(a: np.ndarray, i: int, b: np.ndarray, j: int, out: np.ndarray, k: int) -> None:
-    aw, ax, ay, az = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
-    bw, bx, by, bz = b[j, 0], b[j, 1], b[j, 2], b[j, 3]
-    w = aw * bw
-    w -= ax * bx
-    w -= ay * by
-    w -= az * bz
-    x = aw * bx
-    x += ax * bw
-    x += ay * bz
-    x -= az * by
-    y = aw * by
-    y -= ax * bz
-    y += ay * bw
-    y += az * bx
-    z = aw * bz
-    z += ax * by
-    z -= ay * bx
-    z += az * bw
+    """``out[k] = a[i] ⊗ b[j]`` with :func:`strapdown.quaternion._mul4` itself, so the rounding is the numpy code's."""
+    w, x, y, z = _mul4((a[i, 0], a[i, 1], a[i, 2], a[i, 3]), (b[j, 0], b[j, 1], b[j, 2], b[j, 3]))
     out[k, 0] = w
     out[k, 1] = x
     out[k, 2] = y
@@ -180,10 +164,13 @@ def _built() -> dict[str, Callable[..., Any]]:
 
         import numba
 
-        mul = numba.njit(inline="always", error_model="numpy")(_mul_rows)
-        # numba resolves globals when it compiles: give the loops the compiled product.
-        rebind = lambda f: types.FunctionType(f.__code__, {**f.__globals__, "_mul_rows": mul}, f.__name__)  # noqa: E731
-        _BUILT.update(scan=_jit(rebind(_scan)), left=_jit(rebind(_left_multiply)))
+        # numba resolves globals when it compiles: each loop gets the compiled helpers.
+        def rebind(f: Callable[..., Any], **helpers: Any) -> Callable[..., Any]:
+            return types.FunctionType(f.__code__, {**f.__globals__, **helpers}, f.__name__)
+
+        mul4 = numba.njit(inline="always", error_model="numpy")(_mul4)
+        rows = numba.njit(inline="always", error_model="numpy")(rebind(_mul_rows, _mul4=mul4))
+        _BUILT.update(scan=_jit(rebind(_scan, _mul_rows=rows)), left=_jit(rebind(_left_multiply, _mul_rows=rows)))
     return _BUILT
 
 
