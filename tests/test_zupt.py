@@ -262,3 +262,49 @@ def test_horizontal_gyro_bias_is_estimated_without_a_rest_bias():
     assert rec.settings["iterations"] == 2
     np.testing.assert_allclose(rec.gyro_bias_estimate[:2], [5e-3, -4e-3], atol=5e-4)
     assert np.linalg.norm(rec.position[-1] - sc.truth.position[-1]) < 0.01 * 14.0
+
+
+def test_level_walking_update_and_smoother_match_the_scalar_closed_form():
+    # A still sensor (δv known exactly), prior height error σ0, two level-walking measurements z1, z2
+    # (σ): the height error is a constant, so the smoothed estimate at every sample is the batch
+    # posterior of both; the forward filter at the first stance sample has seen z1 only.
+    n = 4
+    t, c, f = _flat(n)
+    st = np.zeros(n, bool)
+    st[[1, 2]] = True
+    s0, s = 0.02, 0.005
+    p0 = np.zeros((15, 15))
+    p0[8, 8] = s0**2
+    dz = np.array([0.0, 0.03, 0.01, 0.0])
+    args = (t, c, f, np.zeros((n, 3)), st, p0, np.zeros(15), NoiseModel(), 0.003)
+    fwd = zupt.run_filter(*args, smooth=False, height_residual=dz, level_sigma=s)
+    g1 = s0**2 / (s0**2 + s**2)
+    np.testing.assert_allclose(fwd.x[1, 8], g1 * 0.03, rtol=1e-12)
+    np.testing.assert_allclose(fwd.cov_position[1, 2, 2], s0**2 * s**2 / (s0**2 + s**2), rtol=1e-12)
+    sm = zupt.run_filter(*args, height_residual=dz, level_sigma=s)
+    var = 1.0 / (1.0 / s0**2 + 2.0 / s**2)
+    np.testing.assert_allclose(sm.x[:, 8], var * (0.03 + 0.01) / s**2, rtol=1e-12)
+    np.testing.assert_allclose(sm.cov_position[:, 2, 2], var, rtol=1e-10)
+    assert np.all(sm.x[:, 6:8] == 0.0)  # horizontal position untouched
+    off = zupt.run_filter(*args, height_residual=dz)  # level_sigma 0: off
+    assert np.all(off.x[:, 8] == 0.0)
+
+
+def test_level_walking_pins_every_stance_to_the_first_height_and_keeps_the_walk_goals():
+    sc = sd.scenarios.get("walk", **CONSUMER_WALK)
+    tr = sc.truth
+    plain = sd.reconstruct(sc.trial, sc.initial, aid="zupt")
+    rec = sd.reconstruct(sc.trial, sc.initial, aid="zupt", level_walking=True, level_sigma=0.002)
+    st = rec.stance
+    z0 = sc.initial.position[2] if hasattr(sc.initial, "position") else 0.0
+    # The walk is on a level floor: stance heights stay within a few σ of the start's height,
+    # and tighter than without the pseudo-measurement.
+    dz = np.abs(rec.position[st, 2] - z0)
+    assert dz.max() < 3 * 0.002 + 1e-3 and dz.max() < np.abs(plain.position[st, 2] - z0).max()
+    tab = sd.gait.strides(rec)
+    ref = sd.gait.strides_from_positions(tr.time, tr.position, np.r_[tab.start, tab.end[-1]])
+    assert np.abs(tab.length_m - ref.length_m).mean() <= 0.01
+    assert np.linalg.norm(rec.position[-1] - tr.position[-1]) <= 0.01 * 20 * 1.4
+    assert rec.settings["level_walking"] is True and plain.settings["level_walking"] is False
+    with pytest.raises(sd.InputError, match="level_sigma"):
+        sd.reconstruct(sc.trial, sc.initial, aid="zupt", level_walking=True, level_sigma=0.0)

@@ -289,6 +289,55 @@ def _update(x, p, vnom, r, k, hp, sinv, y):
             p[j, m] = p[m, j]
 
 
+def _update_height(x, p, dz, r2, kcol, prow):
+    """Level-walking update in place: z = z_ref − p_nom,z = δp_z + ν (σ² = ``r2``), H = e_8.
+
+    Applied after the ZUPT update of the same sample (sequential scalar update: R is
+    diagonal, so it equals the joint 4-row update).  Writes the gain into ``kcol`` (15,)
+    and returns (1/S, innovation) for the smoother; ``prow`` (15,) is a work array.
+    """
+    s_inv = 1.0 / (p[8, 8] + r2)
+    for m in range(15):
+        prow[m] = p[8, m]
+        kcol[m] = p[m, 8] * s_inv
+    y = dz - x[8]
+    for m in range(15):
+        x[m] += kcol[m] * y
+    for m in range(15):
+        for j in range(15):
+            p[m, j] -= kcol[m] * prow[j]
+    return s_inv, y
+
+
+def _adjoint_height(lam, big, kcol, s_inv, y, tmp):
+    """Through a level-walking update (C = I − K e_8ᵀ), in place:
+    ``λ ← Cᵀ λ − e_8 y/S``, ``Λ ← Cᵀ Λ C + e_8 e_8ᵀ/S``."""
+    s = 0.0
+    for m in range(15):
+        s += kcol[m] * lam[m]
+    lam[8] -= s + s_inv * y
+    for i in range(15):  # Λ C: column 8 loses Λ K
+        s = 0.0
+        for m in range(15):
+            s += big[i, m] * kcol[m]
+        tmp[i, 0] = s
+    for i in range(15):
+        big[i, 8] -= tmp[i, 0]
+    for j in range(15):  # Cᵀ (Λ C): row 8 loses Kᵀ (Λ C)
+        s = 0.0
+        for m in range(15):
+            s += kcol[m] * big[m, j]
+        tmp[j, 1] = s
+    for j in range(15):
+        big[8, j] -= tmp[j, 1]
+    for i in range(15):
+        for j in range(i):
+            v = 0.5 * (big[i, j] + big[j, i])
+            big[i, j] = v
+            big[j, i] = v
+    big[8, 8] += s_inv
+
+
 def _step_inputs(t, c, fi, k, cm, fm):
     for i in range(3):
         fm[i] = 0.5 * (fi[k, i] + fi[k + 1, i])
@@ -314,13 +363,21 @@ def _forward(t, c, fi, vnom, stance, k0, k1, x, p, prm, qdiag, xs, ps, ks, ss, y
     hp = np.empty((3, 15))
     sinv = np.empty((3, 3))
     y = np.empty(3)
+    kcol = np.empty(15)
+    prow = np.empty(15)
     for k in range(k0, k1):
         if stance[k]:
             _update(x, p, vnom[k], prm[4], kg, hp, sinv, y)
             if store:
-                ks[k - k0] = kg
-                ss[k - k0] = sinv
-                ys[k - k0] = y
+                ks[k - k0, :, 0:3] = kg
+                ss[k - k0, 0:3, 0:3] = sinv
+                ys[k - k0, 0:3] = y
+            if prm[5] > 0.0:  # level walking: the stance height is z_ref
+                s_inv, yh = _update_height(x, p, vnom[k, 3], prm[5], kcol, prow)
+                if store:
+                    ks[k - k0, :, 3] = kcol
+                    ss[k - k0, 3, 3] = s_inv
+                    ys[k - k0, 3] = yh
         if store:
             xs[k - k0] = x
             ps[k - k0] = p
@@ -434,9 +491,9 @@ def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, 
     p = p0.copy()
     xs = np.empty((block, 15))
     ps = np.empty((block, 15, 15))
-    ks = np.empty((block, 15, 3))
-    ss = np.empty((block, 3, 3))
-    ys = np.empty((block, 3))
+    ks = np.empty((block, 15, 4))
+    ss = np.empty((block, 4, 4))
+    ys = np.empty((block, 4))
     for b in range(nb - 1):  # checkpoints: the prior at the start of every block
         cx[b] = x
         cp[b] = p
@@ -496,6 +553,8 @@ def _smooth(t, c, fi, vnom, stance, x0, p0, prm, smooth, block, out_x, out_pth, 
             if k == 0:
                 break
             if stance[k]:
+                if prm[5] > 0.0:  # undo the updates in reverse order: height, then velocity
+                    _adjoint_height(lam, big, ks[k - k0, :, 3], ss[k - k0, 3, 3], ys[k - k0, 3], tmp)
                 _adjoint_measurement(lam, big, ks[k - k0], ss[k - k0], ys[k - k0], tmp, kl)
             h = _step_inputs(t, c, fi, k - 1, cm, fm)
             _phi(h, cm, fm, phi)
@@ -527,7 +586,8 @@ try:  # numba: the recursion above compiled (bench_gait.py --numba measures the 
         return types.FunctionType(fn.__code__, {**fn.__globals__, **glb}, fn.__name__, fn.__defaults__)
 
     _g = {name: _jit(globals()[name]) for name in ("_phi", "_predict", "_phi_x", "_update", "_step_inputs",
-                                                          "_adjoint_back", "_adjoint_measurement")}
+                                                          "_adjoint_back", "_adjoint_measurement",
+                                                          "_update_height", "_adjoint_height")}
     _forward_c = _jit(_rebind(_forward, _g))
     _smooth_c = _jit(_rebind(_smooth, {**_g, "_forward": _forward_c}))
     HAVE_NUMBA = True
@@ -570,6 +630,8 @@ def run_filter(
     zupt_sigma: float,
     smooth: bool = True,
     compiled: bool = True,
+    height_residual: np.ndarray | None = None,
+    level_sigma: float = 0.0,
 ) -> FilterResult:
     """Error-state Kalman filter with ZUPTs at ``stance`` samples, and its RTS smoother.
 
@@ -586,6 +648,10 @@ def run_filter(
     zupt_sigma : m/s, σ of the zero-velocity pseudo-measurement
     smooth : RTS smoother (True) or the forward filter only
     compiled : use the numba build (False: the same code in Python, for tests/benchmarks)
+    height_residual : (N,) m, optional
+        ``z_ref − p_nom,z``: with ``level_sigma > 0`` every stance sample also gets the
+        level-walking pseudo-measurement ``z_ref − p_nom,z = δp_z + ν`` (σ = ``level_sigma``, m).
+    level_sigma : m, σ of the level-walking measurement; 0 (default) switches it off
 
     Returns
     -------
@@ -605,13 +671,19 @@ def run_filter(
     out_pv = np.empty((n, 3))
     out_pp = np.empty((n, 3, 3))
     prm = np.array([noise.gyro_noise**2, noise.accel_noise**2, noise.gyro_bias_walk**2,
-                    noise.accel_bias_walk**2, float(zupt_sigma) ** 2])
+                    noise.accel_bias_walk**2, float(zupt_sigma) ** 2, float(level_sigma) ** 2])
+    zres = np.zeros((n, 4))  # per sample: nominal velocity (the ZUPT residual is −v), height residual
+    zres[:, 0:3] = velocity_nominal
+    if height_residual is not None:
+        zres[:, 3] = height_residual
+    elif level_sigma > 0.0:
+        raise InputError("level_sigma > 0 needs height_residual")
     fn = _smooth_c if compiled else _smooth
     # One block (a single forward pass) while the filtered covariances fit in ~200 MB; beyond,
     # checkpoints every 4096 samples and a second forward pass keep the memory O(N).
     block = n if n <= _ONE_BLOCK_MAX else _BLOCK
     fn(np.ascontiguousarray(time, dtype=float), np.ascontiguousarray(dcm, dtype=float),
-       np.ascontiguousarray(specific_force_inertial, dtype=float), np.ascontiguousarray(velocity_nominal, dtype=float),
+       np.ascontiguousarray(specific_force_inertial, dtype=float), zres,
        np.ascontiguousarray(stance, dtype=np.bool_), np.asarray(x0, dtype=float).copy(),
        np.ascontiguousarray(p0, dtype=float), prm, bool(smooth), int(block), out_x, out_pth, out_pv, out_pp)
     return FilterResult(out_x, out_pth, out_pv, out_pp)
@@ -644,6 +716,8 @@ def reconstruct_zupt(
     stance: np.ndarray | None = None,
     stance_options: Mapping[str, float] | None = None,
     zupt_sigma: float = 0.003,
+    level_walking: bool = False,
+    level_sigma: float = 0.003,
     smooth: bool = True,
     iterations: int | None = None,
     tilt_sigma_rad: float | None = None,
@@ -668,6 +742,15 @@ def reconstruct_zupt(
         Stance samples; default :func:`detect_stance` with ``stance_options``.
     zupt_sigma : float, m/s
         σ of the zero-velocity pseudo-measurement (how still a foot in stance is).
+    level_walking : bool
+        Level-walking pseudo-measurement (off by default): at every stance sample the
+        foot's height is also measured as the height ``z_ref`` of the first stance sample
+        (the initial position when the trial starts in stance), ``z_ref − p_nom,z = δp_z + ν``
+        with σ = ``level_sigma`` (m).  Only for walking on a level floor (not stairs,
+        ramps); gaitmap's ``RtsKalman`` does the same (its ``level_walking=True``).
+    level_sigma : float, m
+        σ of the level-walking measurement (default 3 mm: the floor's unevenness and
+        where on the sole the foot rests).
     smooth : bool
         RTS smoother (default) or the forward filter only.
     iterations : int, optional
@@ -716,6 +799,8 @@ def reconstruct_zupt(
         raise InputError(f"iterations must be ≥ 1, got {iterations}")
     if not (float(zupt_sigma) > 0.0):
         raise InputError(f"zupt_sigma must be > 0 m/s, got {zupt_sigma}")
+    if level_walking and not (float(level_sigma) > 0.0):
+        raise InputError(f"level_sigma must be > 0 m, got {level_sigma}")
     g = np.asarray(DEFAULT_GRAVITY if gravity is None else gravity, dtype=float)
     gn = float(np.linalg.norm(g)) or 9.80665
     initial = InitialState() if initial is None else initial
@@ -758,10 +843,15 @@ def reconstruct_zupt(
     base_trial, base_init = rec0.trial, rec0.initial  # bias-corrected, levelled
     nominal = rec0
     shift = np.zeros(15)  # how far the nominal's constants were moved from the prior mean
+    # Level walking: every stance at the height of the first (the initial position when the trial starts in stance).
+    k_ref = int(np.argmax(stance))
+    z_ref = float(np.asarray(initial.position, float)[2]) if k_ref == 0 else float(rec0.position[k_ref, 2])
     for it in range(int(iterations)):
         c, fi = _error_state_inputs(nominal)
         res = run_filter(nominal.time, c, fi, nominal.velocity, stance, p0, -shift, model, zupt_sigma,
-                         smooth=smooth, compiled=compiled)
+                         smooth=smooth, compiled=compiled,
+                         height_residual=(z_ref - nominal.position[:, 2]) if level_walking else None,
+                         level_sigma=float(level_sigma) if level_walking else 0.0)
         if it + 1 == int(iterations):
             break
         # Feed the constant parts back: initial attitude, mean gyro and accelerometer bias.
@@ -792,7 +882,8 @@ def reconstruct_zupt(
     for k, v in attrs.items():
         object.__setattr__(out, k, v)
     out.settings.update(
-        aid="zupt", zupt_sigma_m_s=float(zupt_sigma), smooth=bool(smooth), iterations=int(iterations),
+        aid="zupt", zupt_sigma_m_s=float(zupt_sigma), smooth=bool(smooth), level_walking=bool(level_walking),
+        level_sigma_m=float(level_sigma) if level_walking else None, iterations=int(iterations),
         noise=model.as_dict(), stance_samples=int(stance.sum()), stance_phases=int(stance_intervals(stance).shape[0]),
         gyro_bias=rec0.settings.get("gyro_bias"), level_from_rest=bool(level_from_rest),
         rest_window_s=rec0.settings.get("rest_window_s"), gyro_bias_rad_s=total_bg.tolist(),
