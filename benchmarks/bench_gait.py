@@ -4,7 +4,7 @@ Data: ``../shared/data/gaitmap`` beside the checkout (NilsPod IMUs on both shoes
 gyro in deg/s; optical heel markers L_FCC / R_FCC in mm at 100 Hz; stride events).  Both
 methods get the same IMU samples (per foot, the whole recording) and are evaluated on the
 same strides: ``start`` → ``end`` of ``stride_events_sample.csv`` (mid-stance to
-mid-stance).  Stride length = horizontal distance between the positions at the two
+mid-stance).  Both use level walking (gaitmap's default; strapdown ``level_walking=True``).  Stride length = horizontal distance between the positions at the two
 instants; the reference is the heel marker's horizontal displacement over the same
 instants (interpolated to IMU time).
 
@@ -76,13 +76,62 @@ def initial_orientation(acc: np.ndarray, n: int = 8) -> np.ndarray:
     return Q.axis_angle(ax / s, np.arctan2(s, c)) if s > 0 else np.array([1.0, 0, 0, 0])
 
 
-def run_strapdown(foot: dict):
+def run_strapdown(foot: dict, **options):
+    """strapdown's ZUPT smoother with level walking (gaitmap's RtsKalman default too): positions (N, 3) m."""
     acc, gyr = foot["acc"], np.radians(foot["gyr_dps"])
     t = np.arange(acc.shape[0]) / RATE
     trial = sd.Trial(t, acc, gyro=gyr, name="gaitmap")
     init = sd.InitialState(orientation=initial_orientation(acc))
-    rec = sd.reconstruct(trial, init, aid="zupt")
+    rec = sd.reconstruct(trial, init, aid="zupt", **{"level_walking": True, **options})
     return rec.position
+
+
+#: Variants for the method comparison (``--variants``): what each difference to gaitmap is worth.
+VARIANTS = {
+    "strapdown, no level walking": dict(level_walking=False),
+    "strapdown, forward filter only (no smoother)": dict(smooth=False),
+    "strapdown, gaitmap's stance detector": dict(stance="gaitmap"),
+    "strapdown, no rest aids (raw gyro, first-samples levelling)": dict(gyro_bias=(0.0, 0.0, 0.0)),
+}
+
+
+def gaitmap_stance(foot: dict) -> np.ndarray:
+    """gaitmap's default RtsKalman detector: max |ω| ≤ 34 °/s over 0.05 s windows, 50 % overlap, OR-ed."""
+    from gaitmap.zupt_detection import NormZuptDetector
+
+    det = NormZuptDetector(sensor="gyr", window_length_s=0.05, window_overlap=0.5, metric="maximum",
+                           inactive_signal_threshold=34.0)
+    return det.detect(foot["frame"], sampling_rate_hz=RATE).per_sample_zupts_
+
+
+def side_by_side(rows_a: list[tuple], rows_b: list[tuple]) -> str:
+    lines = ["\nper stride, same strides: error vs mocap (cm)",
+             "| foot | stride | mocap (m) | strapdown | gaitmap | |strapdown| − |gaitmap| |", "|---|---:|---:|---:|---:|---:|"]
+    for a, b in zip(rows_a, rows_b):
+        ea, eb = 100 * (a[5] - a[4]), 100 * (b[5] - b[4])
+        lines.append(f"| {a[0]} | {a[1]} | {a[4]:.4f} | {ea:+.2f} | {eb:+.2f} | {abs(ea) - abs(eb):+.2f} |")
+    d = np.array([abs(a[5] - a[4]) - abs(b[5] - b[4]) for a, b in zip(rows_a, rows_b)])
+    lines.append(f"strapdown closer on {int((d < 0).sum())} of {len(d)} strides; mean |err| difference "
+                 f"{100 * d.mean():+.2f} cm")
+    return "\n".join(lines)
+
+
+def bench_variants(feet, have_gaitmap: bool) -> None:
+    """Stride MAE of strapdown variants, each one difference to gaitmap's method at a time."""
+    print("\n| variant | MAE (cm) | mean error (cm) |\n|---|---:|---:|")
+    for label, opts in VARIANTS.items():
+        if opts.get("stance") == "gaitmap" and not have_gaitmap:
+            continue
+        err = []
+        for foot in feet.values():
+            s, e = foot["strides"][:, 0], foot["strides"][:, 1]
+            o = dict(opts)
+            if o.get("stance") == "gaitmap":
+                o["stance"] = gaitmap_stance(foot)
+            p = run_strapdown(foot, **o)
+            err.append(horiz(p[s], p[e]) - horiz(heel_at(foot["heel"], s), heel_at(foot["heel"], e)))
+        e = np.concatenate(err)
+        print(f"| {label} | {100 * np.abs(e).mean():.2f} | {100 * e.mean():+.2f} |")
 
 
 def run_gaitmap(foot: dict):
@@ -203,6 +252,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--numba", action="store_true", help="also time the recursion in Python vs numba")
     ap.add_argument("--million", action="store_true", help="also time a 1,000,000-sample ZUPT reconstruction")
+    ap.add_argument("--variants", action="store_true", help="also the MAE of strapdown variants (one difference each)")
     ap.add_argument("--walk-seeds", type=int, default=0, metavar="N",
                     help="also run the walk scenario's goals over N noise seeds")
     args = ap.parse_args(argv)
@@ -238,6 +288,8 @@ def main(argv=None) -> int:
     for mname in ("strapdown", "gaitmap"):
         if results[mname]:
             print(table(f"{mname}: stride length vs mocap heel marker (same strides)", results[mname]))
+    if results["gaitmap"]:
+        print(side_by_side(results["strapdown"], results["gaitmap"]))
     print("\n| method | MAE (cm) | median time per foot (s) | best (s) | samples per foot |")
     print("|---|---:|---:|---:|---:|")
     mae = {}
@@ -253,6 +305,8 @@ def main(argv=None) -> int:
         print(f"- time, gaitmap / strapdown per interleaved repeat: median ×{r:.2f} "
               f"(range ×{min(ratios):.2f}–×{max(ratios):.2f}, {len(ratios)} pairs): "
               f"{'met' if r > 1 else 'MISSED'} (goal: strapdown faster)")
+    if args.variants:
+        bench_variants(feet, have_gaitmap)
     if args.numba:
         bench_numba(feet, args.repeats)
     if args.million:

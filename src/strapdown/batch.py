@@ -180,6 +180,7 @@ _FLAG = {  # Python option → (CLI flag, kind)
     "gyro_bias": ("--gyro-bias", "bias"), "level": ("--level", "bool"), "start": ("--start", "num"),
     "alpha_window": ("--alpha-window", "num"), "units": ("--units", "units"),
     "accel_kind": ("--accel-kind", "str"), "topic": ("--topic", "str"),
+    "aid": ("--aid", "str"), "level_walking": ("--level-walking", "bool"), "noise": ("--noise", "noise"),
 }
 
 
@@ -193,7 +194,8 @@ def options_argv(**options: Any) -> list[str]:
     ``gravity`` (3 floats, m/s²), ``no_gravity``, ``p0``, ``v0``, ``q0``, ``omega0``,
     ``rest`` ("auto" or (t0, t1) s), ``gyro_bias`` ("rest" or 3 floats rad/s),
     ``level``, ``start`` (s), ``alpha_window`` (s), ``units`` (dict quantity → unit),
-    ``accel_kind``, ``topic``.  ``None`` and ``False`` are left out.
+    ``accel_kind``, ``topic``, ``aid`` ("zupt"), ``level_walking``, ``noise`` (dict key → value,
+    as ``noise={...}``).  ``None`` and ``False`` are left out.
 
     >>> options_argv(method="rk4", gravity=(0, 0, 9.80665), level=True)
     ['--gravity', '0.0 0.0 9.80665', '--level', '--method', 'rk4']
@@ -212,7 +214,7 @@ def options_argv(**options: Any) -> list[str]:
         if kind == "vec" or (kind in ("rest", "bias") and not isinstance(value, str)):
             sep = "," if kind == "rest" else " "
             text = sep.join(repr(float(v)) for v in value)
-        elif kind == "units" and not isinstance(value, str):
+        elif kind in ("units", "noise") and not isinstance(value, str):
             text = ",".join(f"{q}={u}" for q, u in sorted(value.items()))
         elif kind == "num":
             text = repr(float(value))

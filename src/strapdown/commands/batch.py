@@ -5,17 +5,22 @@ from __future__ import annotations
 import argparse
 
 from .common import add_input_options
-from .reconstruct import add_engine_options
+from ..trial import InputError
+from .reconstruct import add_engine_options, parse_noise_option
 
 #: reconstruct options forwarded to every trial: (argparse dest, batch.run keyword)
 _FORWARD = ("method", "euler_seq", "gravity", "no_gravity", "p0", "v0", "q0", "omega0", "rest", "gyro_bias",
-            "level", "start", "alpha_window", "units", "accel_kind", "topic")
+            "level", "start", "alpha_window", "units", "accel_kind", "topic", "aid", "level_walking", "noise")
 
 
 def run(args: argparse.Namespace) -> int:
     from .. import batch
 
     options = {k: getattr(args, k) for k in _FORWARD if getattr(args, k, None) not in (None, False)}
+    if "noise" in options:  # checked once here (one line, exit 2), not once per trial
+        options["noise"] = parse_noise_option(options["noise"])
+    if options.get("level_walking") and options.get("aid") != "zupt":
+        raise InputError("--level-walking needs --aid zupt")
     log = (lambda s: None) if args.quiet else None
     table = batch.run(args.inputs, args.output, scheduler=args.scheduler, workers=args.workers,
                       progress=None if not args.quiet else False, log=log, **options)

@@ -55,6 +55,47 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
                    help="smoothing window (s) of the angular-acceleration derivative (default: none)")
     g.add_argument("--aid", choices=("zupt",), default=None,
                    help="zupt: zero-velocity updates for a foot-mounted IMU (Kalman filter + RTS smoother)")
+    g.add_argument("--level-walking", action="store_true",
+                   help="with --aid zupt: every stance at the height of the first (walking on a level floor)")
+    g.add_argument("--noise", action="append", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
+                   help="sensor noise for the 1-sigma envelopes, SI or with a unit (repeatable), e.g. "
+                   "'gyro_noise=0.3 deg/sqrt(h),accel_bias=1 mg'; keys: " + ", ".join(NOISE_KEYS))
+
+
+#: Keys of ``--noise`` (the fields of :class:`strapdown.noise.NoiseModel`).
+NOISE_KEYS = ("gyro_noise", "accel_noise", "gyro_bias", "accel_bias", "gyro_bias_walk", "accel_bias_walk")
+
+
+def parse_noise_option(values: list[str] | None) -> dict[str, str] | None:
+    """``--noise`` values (``KEY=VALUE,...``, repeatable) as the ``noise={...}`` dict, checked.
+
+    Raises :class:`InputError` (one line) for a malformed item, an unknown key, a
+    repeated key, or a value with a wrong unit kind (:func:`strapdown.noise.parse_noise`).
+
+    Examples
+    --------
+    >>> parse_noise_option(["gyro_noise=0.3 deg/sqrt(h), accel_bias=1 mg"])
+    {'gyro_noise': '0.3 deg/sqrt(h)', 'accel_bias': '1 mg'}
+    """
+    if not values:
+        return None
+    from ..noise import parse_noise
+
+    out: dict[str, str] = {}
+    for item in (x.strip() for v in values for x in v.split(",")):
+        if not item:
+            continue
+        key, eq, val = item.partition("=")
+        key, val = key.strip(), val.strip()
+        if not eq or not key or not val:
+            raise InputError(f"--noise {item!r}: expected KEY=VALUE, e.g. 'gyro_noise=0.3 deg/sqrt(h)'")
+        if key not in NOISE_KEYS:
+            raise InputError(f"--noise: unknown key {key!r}; known: {', '.join(NOISE_KEYS)}")
+        if key in out:
+            raise InputError(f"--noise: {key} given twice")
+        out[key] = val
+    parse_noise(out)  # wrong unit kinds, negative or implausible values: one line, before any work
+    return out
 
 
 def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]:
@@ -90,6 +131,13 @@ def engine_kwargs(args: argparse.Namespace, loaded) -> tuple[InitialState, dict]
               rest=rest, level_from_rest=args.level, start=args.start)
     if getattr(args, "aid", None):
         kw["aid"] = args.aid
+    noise = parse_noise_option(getattr(args, "noise", None))
+    if noise:
+        kw["noise"] = noise
+    if getattr(args, "level_walking", False):
+        if kw.get("aid") != "zupt":
+            raise InputError("--level-walking needs --aid zupt")
+        kw["level_walking"] = True
     return init, kw
 
 

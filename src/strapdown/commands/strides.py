@@ -14,8 +14,9 @@ def run(args: argparse.Namespace) -> int:
     loaded = load_input(args.input, **read_options(args, args.input))
     if args.accel_kind and loaded.trial.accel_kind != args.accel_kind:
         loaded.trial = loaded.trial.with_(accel_kind=args.accel_kind)
+    args.aid = "zupt"
+    args.level_walking = not args.no_level_walking  # gait on a level floor unless told otherwise
     init, kw = engine_kwargs(args, loaded)
-    kw["aid"] = "zupt"
     if args.zupt_sigma is not None:
         kw["zupt_sigma"] = args.zupt_sigma
     rec = reconstruct(loaded.trial, init, **kw)
@@ -36,6 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--zupt-sigma", type=float, default=None, metavar="M_S",
                    help="sigma of the zero-velocity pseudo-measurement, m/s (default 0.01)")
+    p.add_argument("--no-level-walking", action="store_true",
+                   help="no level-walking pseudo-measurement (stairs, ramps); by default every stance is "
+                   "at the height of the first")
     add_input_options(p)
     add_engine_options(p)
     p.set_defaults(func=run)
