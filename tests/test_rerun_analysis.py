@@ -148,7 +148,17 @@ def test_ellipsoids_are_the_geometry(walk):
     geo = sd.zupt.uncertainty_geometry(rec, n_sigma=ra.N_SIGMA)
     cols = d[_e(ra.ELLIPSOID)]
     np.testing.assert_array_equal(cols["sample"], geo["index"])
-    np.testing.assert_array_equal(cols["Ellipsoids3D:half_sizes"], geo["half_sizes"].astype(np.float32))
+    # Drawn enlarged by one 1-2-5 factor so the largest is about the drawn body; the labels say so
+    # and give the true half-sizes.
+    from strapdown.viz.uncertainty_display import sigma_label
+
+    size = 0.1 * np.ptp(rec.position, axis=0).max()  # the drawn body on a 2.8 m walk (rerun_log.display_size)
+    f = size / geo["half_sizes"].max()
+    f = max(m * 10.0**e for e in range(-1, 8) for m in (1, 2, 5) if m * 10.0**e <= f)
+    assert f >= 10  # millimetres on metres of path
+    np.testing.assert_allclose(cols["Ellipsoids3D:half_sizes"], (f * geo["half_sizes"]).astype(np.float32), rtol=1e-6)
+    assert [list(x) for x in cols["Ellipsoids3D:labels"]] == [[sigma_label(h, f)] for h in geo["half_sizes"]]
+    assert sigma_label(geo["half_sizes"][-1], f).startswith(f"1σ ×{f:g} (drawn enlarged): ")
     np.testing.assert_array_equal(cols["Ellipsoids3D:centers"], np.zeros((len(geo["index"]), 3), np.float32))
     q = cols["Ellipsoids3D:quaternions"]
     np.testing.assert_array_equal(q, quat.to_xyzw(quat.normalize(geo["quaternions"])).astype(np.float32))

@@ -469,7 +469,12 @@ def test_scene_draws_stance_and_the_ellipsoid_in_a_real_viser_scene(walk_zupt):
         k = int(geo["index"][120]) + 2
         n.update(k)
         assert n.ellipsoid_item == 120
-        assert n.ellipsoid_label.text == sigma_label(geo["half_sizes"][120])
+        # Drawn enlarged (a 1-2-5 factor: the largest ellipsoid about the body), the label says by how much.
+        f = n.sigma_factor
+        assert f > 1 and f * geo["half_sizes"].max() <= res.layout.body < 2.5 * f * geo["half_sizes"].max()
+        assert n.ellipsoid_label.text == sigma_label(geo["half_sizes"][120], f)
+        assert n.ellipsoid_label.text.startswith(f"1σ ×{f:g} (drawn enlarged): ")
+        np.testing.assert_allclose(n.ellipsoid.scale, f * geo["half_sizes"][120], rtol=1e-6)
         np.testing.assert_allclose(n.ellipsoid.position, res.position[k], rtol=0, atol=0)
         np.testing.assert_array_equal(n.ellipsoid.wxyz, geo["quaternions"][120] / np.linalg.norm(geo["quaternions"][120]))
         assert len(n._aid_nodes) == 2  # stance marks and the label
@@ -521,3 +526,19 @@ def test_array_trial_draws_sensor_arrows_and_the_mount_line():
         srv.stop()
     plain = Model(_loaded("sled")).result(Settings())
     assert plain.array is None
+
+
+def test_view_aid_zupt_noise_and_level_walking_preselect_and_apply_like_reconstruct():
+    sc = from_scenario("walk", strides=2)
+    args = _view_args("walk", "--aid", "zupt", "--level-walking", "--noise", "accel_bias=5 mg,gyro_noise=1e-4")
+    m = Model(sc, **view_cmd.model_options(args, sc))
+    assert m.default_settings.aid == "zupt"  # the "ZUPT (foot)" checkbox starts checked from it
+    got = m.result(m.default_settings).rec
+    noise = {"accel_bias": "5 mg", "gyro_noise": "1e-4"}
+    want = sd.reconstruct(sc.trial, sc.initial, gravity=sc.meta["gravity_m_s2"], aid="zupt", level_walking=True,
+                          noise=noise)
+    assert np.array_equal(got.position, want.position) and np.array_equal(got.sigma_position, want.sigma_position)
+    # Unticking ZUPT in the GUI keeps the noise: the plain reconstruction gets the propagated envelope.
+    plain = m.result(m.with_default(aid=None)).rec
+    assert plain.settings.get("aid") is None and plain.noise.gyro_noise == 1e-4
+    assert Model(sc, **view_cmd.model_options(_view_args("walk"), sc)).default_settings.aid is None

@@ -27,8 +27,10 @@ ZUPT / uncertainty (logged when ``rec`` carries ``covariance_position``)::
     plots/zupt/attitude_sigma                  nσ attitude (rad)
     plots/zupt/stance                          1 at stance samples, 0 in swing (1)
     world/body/uncertainty                     Ellipsoids3D around the body at M picked samples
-                                               (sparse rows, inertial axes, real size)
-    world/uncertainty_trail                    the M ellipsoids along the path (static)
+                                               (sparse rows, inertial axes), drawn enlarged by
+                                               :func:`~strapdown.viz.uncertainty_display.exaggeration`;
+                                               each row's label gives the factor and the true half-sizes
+    world/uncertainty_trail                    the M ellipsoids along the path (static, same factor)
     world/stance                               points of the path at stance samples (static)
 
 Accelerometer array and mount (logged when a mount or an array geometry is known: the
@@ -52,6 +54,7 @@ import rerun as rr
 
 from .. import quaternion as quat
 from .rerun_series import Sender, Series
+from .uncertainty_display import exaggeration, sigma_label
 
 __all__ = [
     "IMPACT_RATE_HZ", "N_SIGMA", "injury_applies", "has_uncertainty", "log_injury", "log_uncertainty",
@@ -179,8 +182,9 @@ def log_injury(tx: Sender, rec: Any) -> dict[str, Any]:
 def log_uncertainty(tx: Sender, rec: Any, size: float) -> dict[str, np.ndarray]:
     """Log the n-σ envelopes and the stance phases of ``rec`` (see the module docstring).
 
-    ``size`` (m) is the drawn body size, for point radii.  Returns the geometry logged
-    (:func:`strapdown.zupt.uncertainty_geometry` with ``n_sigma`` = :data:`N_SIGMA`).
+    ``size`` (m) is the drawn body size, for point radii and the ellipsoids' display factor.
+    Returns the geometry logged (:func:`strapdown.zupt.uncertainty_geometry` with ``n_sigma`` =
+    :data:`N_SIGMA`, true sizes) plus ``display_factor`` (the ellipsoids' exaggeration, 0-d array).
     """
     from ..zupt import uncertainty_geometry
 
@@ -197,12 +201,19 @@ def log_uncertainty(tx: Sender, rec: Any, size: float) -> dict[str, np.ndarray]:
                0.5 * (geo["position_high"] - geo["position_low"]))
     tx.scalars(Series(ATTITUDE_SIGMA, (f"{k} attitude (rad)",), ((200, 40, 40),)), geo["attitude_band"])
     q_xyzw = quat.to_xyzw(quat.normalize(geo["quaternions"]))
-    rr.log(ELLIPSOID, rr.Ellipsoids3D.from_fields(colors=[(40, 180, 120, 90)], fill_mode="MajorWireframe"),
-           static=True, recording=r)
+    # Millimetres beside metres of path are invisible: drawn enlarged by one factor, said in the labels
+    # (with the true half-sizes); the plots above stay at true size.
+    f = exaggeration(geo["half_sizes"], size)
+    geo["display_factor"] = np.array(f)
+    labels = np.array([sigma_label(h, f).replace("1σ", k, 1) for h in geo["half_sizes"]], dtype=object)
+    rr.log(ELLIPSOID, rr.Ellipsoids3D.from_fields(colors=[(40, 180, 120, 90)], fill_mode="MajorWireframe",
+                                                  show_labels=True), static=True, recording=r)
     tx.sparse_columns(ELLIPSOID, geo["index"], rr.Ellipsoids3D.columns,
-                      half_sizes=geo["half_sizes"], centers=np.zeros_like(geo["half_sizes"]), quaternions=q_xyzw)
-    rr.log(ELLIPSOID_TRAIL, rr.Ellipsoids3D(half_sizes=geo["half_sizes"], centers=geo["centers"], quaternions=q_xyzw,
-                                            colors=[(40, 180, 120, 60)], fill_mode="MajorWireframe"),
+                      half_sizes=f * geo["half_sizes"], centers=np.zeros_like(geo["half_sizes"]), quaternions=q_xyzw,
+                      labels=labels)
+    rr.log(ELLIPSOID_TRAIL, rr.Ellipsoids3D(half_sizes=f * geo["half_sizes"], centers=geo["centers"], quaternions=q_xyzw,
+                                            colors=[(40, 180, 120, 60)], fill_mode="MajorWireframe",
+                                            labels=[f"{k} ×{f:g} (drawn enlarged)"], show_labels=False),
            static=True, recording=r)
     st = getattr(rec, "stance", None)
     if st is not None:

@@ -455,7 +455,11 @@ class Model:
             rest_s=(self.rest_window[1] - self.rest_window[0]) if self.rest_window else 0.0,
             level=bool(eng.get("level_from_rest", False)),
             start_s=None if eng.get("start") is None else float(eng["start"]),
+            aid=eng.get("aid"),  # --aid zupt preselects the "ZUPT (foot)" option
         )
+        # Sensor noise (--noise) and level walking apply to every reconstruction of this trial.
+        self.noise = eng.get("noise")
+        self.level_walking = bool(eng.get("level_walking", False))
         self.mount, self.array_geometry = _mount_and_geometry(meta)
         self.layout: scene.Layout | None = None
 
@@ -488,6 +492,10 @@ class Model:
             kw["start"] = s.start_s
         if s.aid is not None:
             kw["aid"] = s.aid
+            if s.aid == "zupt" and self.level_walking:
+                kw["level_walking"] = True
+        if self.noise:
+            kw["noise"] = self.noise
         if self.mount is not None:
             kw["mount"] = self.mount
         return kw

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import scene
 from .viser_model import Result
+from .uncertainty_display import exaggeration
 from .viser_state import CameraFit, ellipsoid_at, fit_camera, nice, stance_points
 
 __all__ = ["SceneNodes", "sigma_label", "body_mesh", "add_shared_scene", "scene_fit", "legend_html", "LEGEND"]
@@ -134,6 +135,7 @@ class SceneNodes:
         self._aid_nodes: list[Any] = []  # stance marks and the 1σ label (ZUPT results only)
         self.ellipsoid: Any = None
         self.ellipsoid_label: Any = None
+        self.sigma_factor = 1.0  # display exaggeration of the ellipsoid (uncertainty_display.exaggeration)
         self.ellipsoid_item = -1  # item of the uncertainty geometry drawn (-1: none yet)
         self.sensors: Any = None  # accelerometer-array arrows (arrays with a mount only)
         self.mount_line: Any = None
@@ -259,6 +261,7 @@ class SceneNodes:
                 self._aid_nodes.append(self.api.add_point_cloud(
                     f"{p}/stance", pts.astype(np.float32), STANCE, point_size=0.12 * self.layout.body,
                     point_shape="circle"))
+        self.sigma_factor = exaggeration(res.uncertainty["half_sizes"], (res.layout or self.layout).body)
         self.ellipsoid_label = self.api.add_label(f"{p}/sigma_label", "1σ", position=tuple(res.position[0]))
         self._aid_nodes.append(self.ellipsoid_label)
 
@@ -298,12 +301,14 @@ class SceneNodes:
         j, half, wxyz = ellipsoid_at(geo, k)
         if j != self.ellipsoid_item:
             # IcosphereHandle has no scale setter: a new size is a new node under the same name.
+            # Drawn enlarged by one factor per result (millimetres beside metres are invisible).
+            f = self.sigma_factor
             self.ellipsoid = self.api.add_icosphere(
-                f"{self.prefix}/sigma", radius=1.0, color=SIGMA, subdivisions=2, scale=tuple(float(x) for x in half),
+                f"{self.prefix}/sigma", radius=1.0, color=SIGMA, subdivisions=2, scale=tuple(float(f * x) for x in half),
                 wxyz=scene.unit_wxyz(wxyz), position=tuple(pos), opacity=0.35, cast_shadow=False,
                 receive_shadow=False)
             self.ellipsoid_item = j
-            self.ellipsoid_label.text = sigma_label(half)
+            self.ellipsoid_label.text = sigma_label(half, f)
         else:
             self.ellipsoid.position = pos
         self.ellipsoid_label.position = tuple(pos + [0.0, 0.0, 0.8 * self.layout.body])
@@ -409,12 +414,11 @@ def _noise_floor(v: np.ndarray) -> float:
     return float(0.02 * np.percentile(m, 95)) + 1e-9 if m.size else 1e-9
 
 
-def sigma_label(half_sizes: np.ndarray) -> str:
-    """Label of the 1σ ellipsoid: its three half-sizes (m in, mm/m/km out, 3 significant digits)."""
-    def one(x: float) -> str:
-        return f"{x / 1000:.3g} km" if x >= 1000 else f"{x:.3g} m" if x >= 1 else f"{x * 1000:.3g} mm"
+def sigma_label(half_sizes: np.ndarray, factor: float = 1.0) -> str:
+    """Label of the 1σ ellipsoid: display factor and true half-sizes (:func:`.uncertainty_display.sigma_label`)."""
+    from .uncertainty_display import sigma_label as label
 
-    return "1σ: " + " × ".join(one(float(x)) for x in half_sizes)
+    return label(half_sizes, factor)
 
 
 def _length(x: float) -> str:
