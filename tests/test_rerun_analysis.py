@@ -153,7 +153,7 @@ def test_ellipsoids_are_the_geometry(walk):
     from strapdown.viz.uncertainty_display import sigma_label
 
     size = 0.1 * np.ptp(rec.position, axis=0).max()  # the drawn body on a 2.8 m walk (rerun_log.display_size)
-    f = size / geo["half_sizes"].max()
+    f = 2 * size / np.median(geo["half_sizes"], axis=1).max()  # middle axis up to two drawn bodies
     f = max(m * 10.0**e for e in range(-1, 8) for m in (1, 2, 5) if m * 10.0**e <= f)
     assert f >= 10  # millimetres on metres of path
     np.testing.assert_allclose(cols["Ellipsoids3D:half_sizes"], (f * geo["half_sizes"]).astype(np.float32), rtol=1e-6)

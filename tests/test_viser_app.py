@@ -471,7 +471,8 @@ def test_scene_draws_stance_and_the_ellipsoid_in_a_real_viser_scene(walk_zupt):
         assert n.ellipsoid_item == 120
         # Drawn enlarged (a 1-2-5 factor: the largest ellipsoid about the body), the label says by how much.
         f = n.sigma_factor
-        assert f > 1 and f * geo["half_sizes"].max() <= res.layout.body < 2.5 * f * geo["half_sizes"].max()
+        r_mid = np.median(geo["half_sizes"], axis=1).max()
+        assert f > 1 and f * r_mid <= 2 * res.layout.body < 2.5 * f * r_mid
         assert n.ellipsoid_label.text == sigma_label(geo["half_sizes"][120], f)
         assert n.ellipsoid_label.text.startswith(f"1σ ×{f:g} (drawn enlarged): ")
         np.testing.assert_allclose(n.ellipsoid.scale, f * geo["half_sizes"][120], rtol=1e-6)

@@ -305,7 +305,7 @@ class SceneNodes:
             f = self.sigma_factor
             self.ellipsoid = self.api.add_icosphere(
                 f"{self.prefix}/sigma", radius=1.0, color=SIGMA, subdivisions=2, scale=tuple(float(f * x) for x in half),
-                wxyz=scene.unit_wxyz(wxyz), position=tuple(pos), opacity=0.35, cast_shadow=False,
+                wxyz=scene.unit_wxyz(wxyz), position=tuple(pos), opacity=0.5, cast_shadow=False,
                 receive_shadow=False)
             self.ellipsoid_item = j
             self.ellipsoid_label.text = sigma_label(half, f)
