@@ -76,9 +76,17 @@ def initial_orientation(acc: np.ndarray, n: int = 8) -> np.ndarray:
     return Q.axis_angle(ax / s, np.arctan2(s, c)) if s > 0 else np.array([1.0, 0, 0, 0])
 
 
-def run_strapdown(foot: dict, **options):
-    """strapdown's ZUPT smoother with level walking (gaitmap's RtsKalman default too): positions (N, 3) m."""
+def run_strapdown(foot: dict, accel_delay_samples: float = 0.0, **options):
+    """strapdown's ZUPT smoother with level walking (gaitmap's RtsKalman default too): positions (N, 3) m.
+
+    ``accel_delay_samples`` (variants only): the accelerometer resampled that many samples later
+    (linear interpolation), to measure what gaitmap's pairing of ``acc[i]`` with the attitude at the
+    end of step i (≈ half a sample of accelerometer delay) is worth.
+    """
     acc, gyr = foot["acc"], np.radians(foot["gyr_dps"])
+    if accel_delay_samples:
+        k = np.arange(acc.shape[0], dtype=float)
+        acc = np.stack([np.interp(k - accel_delay_samples, k, acc[:, i]) for i in range(3)], 1)
     t = np.arange(acc.shape[0]) / RATE
     trial = sd.Trial(t, acc, gyro=gyr, name="gaitmap")
     init = sd.InitialState(orientation=initial_orientation(acc))
@@ -92,6 +100,9 @@ VARIANTS = {
     "strapdown, forward filter only (no smoother)": dict(smooth=False),
     "strapdown, gaitmap's stance detector": dict(stance="gaitmap"),
     "strapdown, no rest aids (raw gyro, first-samples levelling)": dict(gyro_bias=(0.0, 0.0, 0.0)),
+    "strapdown, velocity-only correction (attitude and biases frozen, like gaitmap's huge velocity noise)": dict(
+        noise={"gyro_noise": 1e-7, "gyro_bias": 1e-7, "gyro_bias_walk": 0.0}, tilt_sigma_rad=1e-6),
+    "strapdown, accelerometer delayed 0.5 sample (gaitmap's acc/attitude pairing)": dict(accel_delay_samples=0.5),
 }
 
 
@@ -111,8 +122,11 @@ def side_by_side(rows_a: list[tuple], rows_b: list[tuple]) -> str:
         ea, eb = 100 * (a[5] - a[4]), 100 * (b[5] - b[4])
         lines.append(f"| {a[0]} | {a[1]} | {a[4]:.4f} | {ea:+.2f} | {eb:+.2f} | {abs(ea) - abs(eb):+.2f} |")
     d = np.array([abs(a[5] - a[4]) - abs(b[5] - b[4]) for a, b in zip(rows_a, rows_b)])
+    ea = np.array([a[5] - a[4] for a in rows_a])
+    eb = np.array([b[5] - b[4] for b in rows_b])
     lines.append(f"strapdown closer on {int((d < 0).sum())} of {len(d)} strides; mean |err| difference "
-                 f"{100 * d.mean():+.2f} cm")
+                 f"{100 * d.mean():+.2f} ± {100 * d.std(ddof=1) / np.sqrt(len(d)):.2f} cm (± 1 standard error); "
+                 f"correlation of the two methods' signed errors {np.corrcoef(ea, eb)[0, 1]:.2f}")
     return "\n".join(lines)
 
 
