@@ -23,6 +23,8 @@ Pipeline (``sd.reconstruct(trial, init, aid="zupt")``)
 
    ``Φ_k = I + A h + A²h²/2 + A³h³/6`` (= exp(A h) for A constant over the step:
    A⁴ = 0), ``Q_k = ½(Φ Q Φᵀ + Q) h``; C and f are the means of the step's two samples.
+   With ``level_walking=True`` each stance sample also measures the height,
+   ``z_ref − p_nom,z = δp_z + ν`` (σ = ``level_sigma``; a sequential scalar update).
 4. The smoothed error is added to the nominal (``q = exp(φ) ⊗ q_nom``); with
    ``iterations=2`` the constant parts (initial attitude, biases) are fed back into
    a second nominal and the filter runs again (a Gauss–Newton step), so the

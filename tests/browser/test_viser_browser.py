@@ -429,7 +429,7 @@ def test_walk_zupt_checkbox_shows_stance_ellipsoid_and_band(ctx, artifacts):
             # Scene labels are drawn in WebGL, not the DOM: the status line is the on-screen check.
             page.get_by_text(", ZUPT, every 1 sample(s)").wait_for()
             assert view.nodes.ellipsoid_item == j
-            assert view.nodes.ellipsoid_label.text == sigma_label(geo["half_sizes"][j])
+            assert view.nodes.ellipsoid_label.text == sigma_label(geo["half_sizes"][j], view.nodes.sigma_factor)
             frames(page)
             page.screenshot(path=str(artifacts / "viser_walk_zupt.png"))
             view.charts[0].dropdown.value = POSITION_BAND_CHANNEL
