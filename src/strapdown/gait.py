@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .constants import DEFAULT_GRAVITY, STANDARD_GRAVITY
 from .trial import InputError
 from .zupt import detect_stance, stance_intervals
 
@@ -91,7 +92,7 @@ def strides_from_positions(
     time: np.ndarray,
     position: np.ndarray,
     mids: np.ndarray,
-    gravity=(0.0, 0.0, -9.80665),
+    gravity=DEFAULT_GRAVITY,
 ) -> StrideTable:
     """Stride table for consecutive mid-stance samples ``mids`` of a position track (N, 3) m.
 
@@ -160,7 +161,7 @@ def strides(rec, min_stance_s: float = 0.05, stance: np.ndarray | None = None) -
     if stance is None:
         stance = getattr(rec, "stance", None)
     if stance is None:
-        stance = detect_stance(rec.trial, float(np.linalg.norm(rec.gravity)) or 9.80665)
+        stance = detect_stance(rec.trial, float(np.linalg.norm(rec.gravity)) or STANDARD_GRAVITY)
     stance = np.asarray(stance, dtype=bool)
     if stance.shape != (rec.n,):
         raise InputError(f"stance must have shape ({rec.n},), got {stance.shape}")
@@ -170,7 +171,7 @@ def strides(rec, min_stance_s: float = 0.05, stance: np.ndarray | None = None) -
             f"{rec.trial.name or 'trial'}: {mids.shape[0]} stance phase(s) of ≥ {min_stance_s} s found; "
             "a stride needs two"
         )
-    g = rec.gravity if np.linalg.norm(rec.gravity) > 0 else np.array([0.0, 0.0, -9.80665])
+    g = rec.gravity if np.linalg.norm(rec.gravity) > 0 else np.array(DEFAULT_GRAVITY)
     return strides_from_positions(rec.time, rec.position, mids, g)
 
 

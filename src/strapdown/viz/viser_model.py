@@ -19,7 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import quaternion as quat
-from ..constants import METHODS  # re-exported for the panel
+from ..constants import DEFAULT_GRAVITY, METHODS, STANDARD_GRAVITY  # re-exported for the panel
 from ..trial import InputError
 from . import scene
 
@@ -29,8 +29,6 @@ __all__ = ["Settings", "Result", "Model", "CHANNELS", "INJURY_MIN_RATE_HZ", "INJ
            "Reference", "reference_from_columns", "align_reference"]
 
 SEQUENCES = ("ZYX", "XYZ", "ZXY", "YXZ", "XZY", "YZX", "ZXZ", "ZYZ", "XYX", "zyx", "xyz")
-DEFAULT_GRAVITY = (0.0, 0.0, -9.80665)
-STANDARD_GRAVITY = 9.80665  # m/s² per g
 # Injury metrics only for impact-rate recordings: HIC/3 ms clip resolve millisecond windows and the
 # standard CFC 1000 filter needs ≥ 4.2 kHz; below 1 kHz (walking, handheld tumbles) they mean nothing.
 INJURY_MIN_RATE_HZ = 1000.0
