@@ -25,41 +25,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..align import EVENTS, event_time  # noqa: F401 - re-exported: the events live engine-side
 from ..trial import InputError
 from .common import add_input_options, load_input, read_options
 from .reconstruct import add_engine_options, engine_kwargs
 
-EVENTS = ("onset", "peak", "movement", "start")
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
            (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
-
-
-def event_time(t: np.ndarray, m: np.ndarray, event: str, fraction: float = 0.1, trial: Any = None) -> float:
-    """Time (s) of ``event`` in a trial whose alignment signal is ``m`` (N,).
-
-    ``onset``: first ``k`` with ``|m_k − m_0| ≥ fraction · max_j |m_j − m_0|``;
-    ``peak``: ``argmax m``; ``start``: ``t_0``; ``movement``: the end of the initial
-    rest of ``trial`` (:func:`strapdown.aids.detect_rest`).
-
-    >>> t = np.arange(5) / 4
-    >>> event_time(t, np.array([1, 1, 2, 5, 3.0]), "onset", 0.2), event_time(t, np.array([1, 1, 2, 5, 3.0]), "peak")
-    (0.5, 0.75)
-    """
-    if event == "start":
-        return float(t[0])
-    if event == "peak":
-        return float(t[int(np.argmax(m))])
-    if event == "onset":
-        dev = np.abs(m - m[0])
-        top = dev.max()
-        if top == 0:
-            raise InputError(f"{getattr(trial, 'name', 'trial')}: the alignment channel is constant: no onset")
-        return float(t[int(np.argmax(dev >= fraction * top))])
-    if event == "movement":
-        from ..aids import detect_rest
-
-        return detect_rest(trial, min_duration_s=0.0 + 2.0 / trial.rate_hz)[1]
-    raise InputError(f"unknown event {event!r} (events: {', '.join(EVENTS)})")
 
 
 def vertical_extent(polylines: Sequence[np.ndarray], grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

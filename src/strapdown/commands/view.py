@@ -69,6 +69,11 @@ def register(subparsers: Any) -> None:
                    help=f"CSV or MCAP file, or a scenario name (coning, tumble, sled, ...; default {LESSON}, "
                    "the gimbal-lock lesson)")
     _add_server_options(p)
+    p.add_argument("--ghost", metavar="B", default=None,
+                   help="a second trial (file or scenario name, read with the same options) drawn as a translucent "
+                   "ghost beside IN, time-aligned on --ghost-align; the slider drives both")
+    p.add_argument("--ghost-align", choices=("onset", "peak", "movement", "start"), default="onset",
+                   help="event at which IN and the ghost coincide (as compare --align; default onset of |a|)")
     add_input_options(p)
     add_engine_options(p)
     # None = not given: the file's stored reconstruction settings apply then (see model_options).
@@ -94,7 +99,8 @@ def model_options(args: argparse.Namespace, loaded: Any) -> dict[str, Any]:
     return {"initial": init, "engine": engine, "seq": getattr(args, "euler_seq", None)}
 
 
-def _run(loaded: Any, args: argparse.Namespace, options: dict | None = None) -> int:
+def _run(loaded: Any, args: argparse.Namespace, options: dict | None = None,
+         ghost: tuple[Any, dict] | None = None) -> int:
     if args.export:
         from ..viz.viser_export import check_export, export_viser, write_client
 
@@ -113,6 +119,9 @@ def _run(loaded: Any, args: argparse.Namespace, options: dict | None = None) -> 
         return 0
     from ..viz.viser_app import serve
 
+    if ghost is not None:
+        return serve(loaded, host=args.host, port=args.port, model_options=options, ghost=ghost[0],
+                     ghost_align=args.ghost_align, ghost_options=ghost[1])
     return serve(loaded, host=args.host, port=args.port, model_options=options)
 
 
@@ -137,8 +146,20 @@ def run_view(args: argparse.Namespace) -> int:
         options = model_options(args, loaded)
     except (ValueError, OSError) as exc:  # InputError is a ValueError
         return _fail(exc, f"cannot load {args.input!r}")
+    ghost = None
+    if getattr(args, "ghost", None):
+        if args.export:
+            print("strapdown: error: --ghost works in the live viewer only, not with --export", file=sys.stderr)
+            return 2
+        try:
+            g = load_input(args.ghost, **read_options(args, args.ghost))
+            if args.accel_kind and g.trial.accel_kind != args.accel_kind:
+                g.trial = g.trial.with_(accel_kind=args.accel_kind)
+            ghost = (g, model_options(args, g))
+        except (ValueError, OSError) as exc:
+            return _fail(exc, f"cannot load the ghost {args.ghost!r}")
     try:
-        return _run(loaded, args, options)
+        return _run(loaded, args, options, ghost)
     except ValueError as exc:  # e.g. the engine rejects the trial's own settings
         return _fail(exc, f"cannot show {args.input!r}")
 

@@ -37,15 +37,32 @@ class ViserApp:
         Playback frame rate per tab (scene updates/s).
     mesh : str
         Body mesh name for :func:`strapdown.viz.assets.load_mesh`.
+    ghost : strapdown.io.Loaded, optional
+        A second trial drawn as a ghost beside the first (:mod:`strapdown.viz.viser_ghost`),
+        time-aligned on ``ghost_align`` (:data:`strapdown.align.EVENTS`) and reconstructed
+        with ``ghost_options`` (default: ``model_options``).
+
+    Raises
+    ------
+    strapdown.InputError
+        When the ghost cannot be aligned on ``ghost_align`` (e.g. no onset in a constant signal).
     """
 
     def __init__(self, loaded: Any, host: str = "127.0.0.1", port: int = 8080, fps: float = 40.0,
-                 mesh: str = "auto", verbose: bool = False, model_options: dict | None = None) -> None:
+                 mesh: str = "auto", verbose: bool = False, model_options: dict | None = None,
+                 ghost: Any = None, ghost_align: str = "onset", ghost_options: dict | None = None) -> None:
         import viser
 
         self.model = Model(loaded, **(model_options or {}))
         self.default = self.model.result(self.model.default_settings)  # computed before any tab connects
         self.mesh = body_mesh(_mesh_for(mesh, loaded))
+        self.ghost: Any = None
+        self.ghost_align = ghost_align
+        if ghost is not None:
+            from .viser_ghost import GhostSource
+
+            self.ghost = GhostSource(ghost, ghost_options if ghost_options is not None else model_options)
+            self.ghost.track(self.default, ghost_align)  # an unalignable ghost fails here, before serving
         self.fps = fps
         self.views: dict[int, ClientView] = {}
         self._views_lock = threading.Lock()
@@ -62,7 +79,12 @@ class ViserApp:
 
     # ------------------------------------------------------------------ clients
     def _connect(self, client: Any) -> None:
-        view = ClientView(client, self.model, self.mesh, self.default)
+        if self.ghost is not None:
+            from .viser_ghost import GhostClientView
+
+            view: ClientView = GhostClientView(client, self.model, self.mesh, self.default, self.ghost, self.ghost_align)
+        else:
+            view = ClientView(client, self.model, self.mesh, self.default)
         view.after_connect()
         with self._views_lock:
             self.views[client.client_id] = view
@@ -121,6 +143,8 @@ class ViserApp:
         self._thread.join(timeout=2.0)
         self.server.stop()
         self.model.close()
+        if self.ghost is not None:
+            self.ghost.close()
 
 
 def _mesh_for(choice: str, loaded: Any) -> str:
@@ -133,12 +157,14 @@ def _mesh_for(choice: str, loaded: Any) -> str:
 
 
 def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=print,
-          model_options: dict | None = None) -> int:
+          model_options: dict | None = None, ghost: Any = None, ghost_align: str = "onset",
+          ghost_options: dict | None = None) -> int:
     """Run the app until Ctrl-C or SIGTERM; return the exit code (0, or 2 when it cannot serve).
 
     Host and port are checked before anything starts (one line on stderr, exit 2);
     ``model_options`` go to :class:`~strapdown.viz.viser_model.Model` (initial
-    state, engine options, Euler sequence from the command line).
+    state, engine options, Euler sequence from the command line); ``ghost``,
+    ``ghost_align``, ``ghost_options`` as for :class:`ViserApp`.
     """
     import signal
 
@@ -160,11 +186,14 @@ def serve(loaded: Any, host: str = "127.0.0.1", port: int = 8080, *, print_fn=pr
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     try:
-        app = ViserApp(loaded, host=host, port=port, model_options=model_options)
+        app = ViserApp(loaded, host=host, port=port, model_options=model_options, ghost=ghost,
+                       ghost_align=ghost_align, ghost_options=ghost_options)
     except OSError as exc:
         print(f"strapdown: error: cannot serve on {host}:{port}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     print_fn(f"strapdown: showing {app.model.name} at {app.url}  (Ctrl-C to stop)", flush=True)
+    if app.ghost is not None:
+        print_fn(f"strapdown: {app.ghost.track(app.default, ghost_align).describe(app.ghost.name)}", flush=True)
     try:
         while not done.wait(0.5):
             pass

@@ -13,7 +13,7 @@ Moving the marker re-sends only the decimated data (≈ 1500 points).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -21,12 +21,15 @@ from . import scene
 from .viser_model import CHANNELS, Result
 from .viser_state import ChartScale, chart_scale
 
-__all__ = ["Chart", "chart_data", "ChartData", "MARKER_COLOR", "COLORS"]
+__all__ = ["Chart", "chart_data", "ChartData", "MARKER_COLOR", "COLORS", "GHOST_COLOR", "GHOST_PREFIX"]
 
 COLORS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd")
 MARKER_COLOR = "#111111"
 CLIP_COLOR = "#ff00ff"
 MAX_POINTS = 1500
+GHOST_COLOR = "#9acd32"  # a second trial (the ghost) overlaid on the same channel
+GHOST_PREFIX = "ghost "  # labels of overlaid ghost series start with this
+GHOST_DASH: tuple[list[int], ...] = ([], [6, 3], [2, 3], [8, 3, 2, 3])  # components of a ghost channel: solid, dashed, dotted, dash-dot
 
 
 class ChartData:
@@ -62,12 +65,17 @@ def _fill_nonfinite(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> np.nd
     return y
 
 
-def chart_data(res: Result, channel: str, t_now: float, max_points: int = MAX_POINTS) -> ChartData | None:
+def chart_data(res: Result, channel: str, t_now: float, max_points: int = MAX_POINTS,
+               extra: tuple[tuple[str, ...], np.ndarray] | None = None) -> ChartData | None:
     """Decimated (display-only) chart arrays with the time marker inserted, all finite.
 
     Two samples at ``t_now`` are inserted into every column: the data columns
     take their value interpolated there, the marker goes from −1 to 2 on its
     [0, 1] scale (so it crosses the whole plot exactly at ``t_now``).
+
+    ``extra`` = ``(labels, (N, j) values on res.time)`` are more curves on the same
+    axes (the viewer's ghost trial), counted in the scale and drawn after the
+    channel's own.
 
     Returns
     -------
@@ -78,6 +86,10 @@ def chart_data(res: Result, channel: str, t_now: float, max_points: int = MAX_PO
     y = get(res)
     if y is None:
         return None
+    if extra is not None:
+        y = np.asarray(y, float)
+        y = np.concatenate([y[:, None] if y.ndim == 1 else y, np.asarray(extra[1], float).reshape(len(y), -1)], axis=1)
+        labels = (*labels, *extra[0])
     t = res.time
     idx = scene.decimate_indices(len(t), max_points)
     td = t[idx]
@@ -108,10 +120,18 @@ def chart_data(res: Result, channel: str, t_now: float, max_points: int = MAX_PO
 
 
 def _series_style(i: int, label: str) -> dict:
-    """uPlot style of curve ``i``: a ±σ band edge takes its axis' colour, thin and dashed."""
+    """uPlot style of curve ``i``: a ±σ band edge takes its axis' colour, thin and dashed; a ghost curve the ghost colour."""
+    if label.startswith(GHOST_PREFIX):  # i counts the ghost's own components here (see _styles)
+        return {"label": label, "stroke": GHOST_COLOR, "width": 2.0, "dash": GHOST_DASH[i % 4]}
     if label.endswith("σ") and label[:1] in "xyz":
         return {"label": label, "stroke": COLORS["xyz".index(label[0])], "width": 1.0, "dash": [4, 4]}
     return {"label": label, "stroke": COLORS[i % 4], "width": 1.5}
+
+
+def _styles(labels: tuple) -> list[dict]:
+    """Styles of all curves: the channel's own by their index, the ghost's by their index among the ghost's."""
+    n_own = sum(not lab.startswith(GHOST_PREFIX) for lab in labels)
+    return [_series_style(i if i < n_own else i - n_own, lab) for i, lab in enumerate(labels)]
 
 
 def _title(channel: str, cd: ChartData) -> str:
@@ -142,18 +162,21 @@ class Chart:
         self.channel = initial
         self.last: ChartData | None = None
         self._key: tuple | None = None
+        # Optional second trial on the same axes: channel name -> (labels, (N, j) values on the result's time) or None.
+        self.overlay: Callable[[str], tuple[tuple[str, ...], np.ndarray] | None] | None = None
 
     def show(self, res: Result, t_now: float) -> None:
         """Draw (or redraw with the marker moved) for ``res`` at time ``t_now`` (s)."""
         self.channel = self.dropdown.value
-        out = chart_data(res, self.channel, t_now)
+        extra = self.overlay(self.channel) if self.overlay is not None else None
+        out = chart_data(res, self.channel, t_now, extra=extra)
         if out is None:
             if self.plot is not None:
                 self.plot.visible = False
             return
         self.last = out
         sc = out.scale
-        key = (id(res), self.channel, out.unit, sc.lo, sc.hi)
+        key = (id(res), self.channel, out.unit, sc.lo, sc.hi, out.labels)
         if self.plot is not None and key == self._key:
             self.plot.data = out.data
             self.plot.visible = True
@@ -163,7 +186,7 @@ class Chart:
         unit = out.unit
         series = (
             {"label": "t (s)"},
-            *(_series_style(i, lab) for i, lab in enumerate(out.labels)),
+            *_styles(out.labels),
             {"label": "clipped ↑", "stroke": CLIP_COLOR, "width": 1.0, "points": {"show": False}},
             {"label": "clipped ↓", "stroke": CLIP_COLOR, "width": 1.0, "points": {"show": False}},
             {"label": "now", "stroke": MARKER_COLOR, "width": 1.5, "scale": "now", "points": {"show": False}},

@@ -1,0 +1,284 @@
+"""A second trial shown as a ghost beside the first in the viser viewer.
+
+``strapdown view A --ghost B`` and ``ViserApp(loaded_a, ghost=loaded_b)``: the
+ghost body (translucent, :data:`GHOST_RGB`) and its whole trajectory are drawn
+in the same scene as the main trial; the time slider drives both, the ghost
+time-aligned on an event as in ``strapdown compare --align``
+(:func:`strapdown.align.ghost_track`: ghost instant = main instant − offset; its
+first or last pose is held outside its span, and a ghost at another rate is
+interpolated onto the main trial's samples).  Charts overlay the ghost's trace
+of the same channel; the camera fit covers both paths; a "Ghost" folder says
+the name, alignment and offset and can hide the ghost or change the event.
+
+The ghost keeps its own default reconstruction (its file's settings, the
+command line's engine options); the tab's Reconstruction controls change the
+main trial only, and each change re-aligns the ghost on the new result.
+
+Pure parts (alignment, resampling) live in :mod:`strapdown.align`; this module
+wires them to scene nodes and widgets.  No viser import: it draws on the APIs
+it is handed.
+"""
+
+from __future__ import annotations
+
+import html
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from .. import align
+from ..trial import InputError
+from . import scene
+from .viser_model import CHANNELS, Model, Result
+from .viser_nodes import scene_fit
+from .viser_panel import ClientView
+from .viser_plots import GHOST_COLOR, GHOST_PREFIX
+
+__all__ = ["GhostSource", "GhostNodes", "GhostClientView", "GHOST_RGB", "layout_with_points", "ghost_columns"]
+
+GHOST_RGB = tuple(int(GHOST_COLOR[i : i + 2], 16) for i in (1, 3, 5))
+"""Colour of the ghost body, path and chart traces (the charts' :data:`~strapdown.viz.viser_plots.GHOST_COLOR`)."""
+GHOST_OPACITY = 0.45
+
+
+class GhostSource:
+    """The ghost trial and its reconstruction, shared by every tab (computed once).
+
+    Parameters
+    ----------
+    loaded : strapdown.io.Loaded
+        The ghost trial.
+    model_options : dict, optional
+        :class:`~strapdown.viz.viser_model.Model` options (initial state, engine options), as for the main trial.
+    """
+
+    def __init__(self, loaded: Any, model_options: dict | None = None) -> None:
+        self.model = Model(loaded, **(model_options or {}))
+        self.result = self.model.result(self.model.default_settings)
+        self.name = self.model.name
+
+    def track(self, main: Result, event: str, fraction: float = 0.1) -> align.GhostTrack:
+        """The ghost on ``main``'s samples, aligned on ``event`` (attitude-only main → ghost held at the origin)."""
+        g = self.result
+        pos = np.zeros_like(g.rec.position) if main.settings.attitude_only else g.position
+        try:
+            return align.ghost_track(main.rec, g.rec, event, fraction, position_ghost=pos)
+        except InputError as exc:
+            raise InputError(f"ghost {self.name!r} cannot be aligned on {event}: {exc}") from None
+
+    def close(self) -> None:
+        self.model.close()
+
+
+def ghost_columns(source: GhostSource, track: align.GhostTrack, channel: str) -> tuple[tuple[str, ...], np.ndarray] | None:
+    """The ghost's trace of viewer channel ``channel`` on the main clock: ``(labels, (N, k))`` or None.
+
+    None when the ghost has no such channel (e.g. no reference).  Labels start with
+    :data:`~strapdown.viz.viser_plots.GHOST_PREFIX` so the chart draws them in the ghost colour.
+    """
+    labels, get, _unit = CHANNELS[channel]
+    y = get(source.result)
+    if y is None:
+        return None
+    return tuple(f"{GHOST_PREFIX}{source.name}: {lab}" for lab in labels), track.columns(source.result.time, y)
+
+
+def layout_with_points(layout: scene.Layout, points: np.ndarray) -> scene.Layout:
+    """``layout`` whose bounding box ``lo``/``hi`` (m) also covers ``points`` (M, 3) m (NaN rows ignored).
+
+    >>> L = scene.layout_for(np.array([[0.0, 0, 0], [1.0, 1, 1]]), np.zeros((2, 3)), np.zeros((2, 3)))
+    >>> layout_with_points(L, np.array([[5.0, -2, 0]])).hi.tolist(), layout_with_points(L, np.array([[5.0, -2, 0]])).lo.tolist()
+    ([5.0, 1.0, 1.0], [0.0, -2.0, 0.0])
+    """
+    p = np.asarray(points, float).reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if not len(p):
+        return layout
+    lo = np.array(layout.lo if layout.lo is not None else layout.center, float)
+    hi = np.array(layout.hi if layout.hi is not None else layout.center, float)
+    return replace(layout, lo=np.minimum(lo, p.min(axis=0)), hi=np.maximum(hi, p.max(axis=0)))
+
+
+class GhostNodes:
+    """The ghost's scene nodes under one root: translucent body, its path, a name label.
+
+    Parameters
+    ----------
+    scene_api : viser SceneApi
+    mesh : list
+        Body mesh parts (:func:`strapdown.viz.viser_nodes.body_mesh`); drawn in one colour.
+    size : float, m
+        Body length (the main body's, so both read at the same scale).
+    path : scene.DisplayPath
+        The ghost's decimated trajectory.
+    name : str
+    prefix : str
+        Scene-tree root.
+    """
+
+    def __init__(self, scene_api: Any, mesh: list, size: float, path: scene.DisplayPath, name: str,
+                 prefix: str = "/ghost") -> None:
+        self.api = scene_api
+        self.size = size
+        self.root = scene_api.add_frame(prefix, show_axes=False)
+        if len(path.segments):
+            self.path = scene_api.add_line_segments(f"{prefix}/path", path.segments.astype(np.float32), GHOST_RGB,
+                                                    thickness=2.5, thickness_units="screen")
+        self.body = scene_api.add_frame(f"{prefix}/body", show_axes=False)
+        for i, (v, f, _rgb) in enumerate(mesh):
+            scene_api.add_mesh_simple(f"{prefix}/body/mesh{i}", v, f, color=GHOST_RGB, scale=size, side="double",
+                                      flat_shading=True, opacity=GHOST_OPACITY, cast_shadow=False, receive_shadow=False)
+        self.label = scene_api.add_label(f"{prefix}/label", f"ghost: {name}", position=(0.0, 0.0, 0.0),
+                                         font_screen_scale=0.9)
+
+    @property
+    def visible(self) -> bool:
+        return bool(self.root.visible)
+
+    @visible.setter
+    def visible(self, on: bool) -> None:
+        self.root.visible = bool(on)
+
+    def update(self, track: align.GhostTrack, k: int) -> None:
+        """Pose of main sample ``k`` (call inside ``atomic()``)."""
+        pos = track.position[k]
+        self.body.position = pos
+        self.body.wxyz = scene.unit_wxyz(track.quaternion[k])
+        self.label.position = tuple(pos + [0.0, 0.0, 0.9 * self.size])
+
+    def remove(self) -> None:
+        self.root.remove()
+
+
+class GhostClientView(ClientView):
+    """A tab that shows the main trial (as :class:`ClientView`) and a ghost trial beside it.
+
+    Parameters
+    ----------
+    client, model, mesh, result
+        As :class:`~strapdown.viz.viser_panel.ClientView`.
+    ghost : GhostSource
+    event : str
+        Alignment event first shown (:data:`strapdown.align.EVENTS`).
+    """
+
+    def __init__(self, client: Any, model: Model, mesh: list, result: Result, ghost: GhostSource,
+                 event: str = "onset") -> None:
+        self.ghost = ghost
+        self.ghost_event = event
+        self.ghost_track: align.GhostTrack | None = None
+        self.ghost_nodes: GhostNodes | None = None
+        self.ghost_error: str | None = None
+        self._ghost_gen = 0
+        super().__init__(client, model, mesh, result)
+
+    # ------------------------------------------------------------------ GUI
+    def _build_gui(self, gui: Any) -> None:
+        super()._build_gui(gui)
+        # Right under the header line (order between the header and the drift banner).
+        with gui.add_folder("Ghost", order=self.drift_md.order - 0.5):
+            self.ghost_md = gui.add_markdown("")
+            self.ghost_show = gui.add_checkbox("Show ghost", initial_value=True)
+            self.ghost_align = gui.add_dropdown("Ghost alignment", align.EVENTS, initial_value=self.ghost_event)
+        for ch in self.charts:
+            ch.overlay = self._overlay
+
+        @self.ghost_show.on_update
+        def _(_e: Any) -> None:
+            self.set_ghost_visible(bool(self.ghost_show.value))
+
+        @self.ghost_align.on_update
+        def _(event: Any) -> None:
+            if event.client is not None:
+                self.set_ghost_event(str(self.ghost_align.value))
+
+    def _overlay(self, channel: str) -> tuple[tuple[str, ...], np.ndarray] | None:
+        if self.ghost_track is None or not bool(self.ghost_show.value):
+            return None
+        return ghost_columns(self.ghost, self.ghost_track, channel)
+
+    # ------------------------------------------------------------------ ghost state
+    def set_ghost_visible(self, on: bool) -> None:
+        """Show or hide the ghost (body, path, chart traces)."""
+        with self.lock:
+            if bool(self.ghost_show.value) != on:
+                self.ghost_show.value = on
+            if self.ghost_nodes is not None:
+                self.ghost_nodes.visible = on
+            self.render(force=True)
+
+    def set_ghost_event(self, event: str) -> None:
+        """Re-align the ghost on ``event``; when it cannot be aligned, say why and keep the last alignment."""
+        with self.lock:
+            try:
+                track = self.ghost.track(self.result, event)
+            except InputError as exc:
+                self.ghost_error = str(exc)
+                self.ghost_align.value = self.ghost_event
+                self._ghost_text()
+                return
+            self.ghost_error = None
+            self.ghost_event = event
+            self.ghost_track = track
+            self.render(force=True)
+
+    def _ghost_text(self) -> None:
+        tr = self.ghost_track
+        lines = []
+        if tr is not None:
+            lines.append(html.escape(tr.describe(f"`{self.ghost.name}`")).replace("&#x27;", "'").replace("&#x60;", "`"))
+            k = self.pb.k
+            tg = float(tr.ghost_time[k])
+            hold = "" if tr.inside[k] else (" — before its start: holding its first pose"
+                                            if tg < float(self.ghost.result.time[0]) else
+                                            " — after its end: holding its last pose")
+            lines.append(f"ghost t = **{tg:.4f} s**{hold}")
+        if self.ghost_error:
+            lines.append(f"<span style='color:#c00'>⚠ {html.escape(self.ghost_error)}</span>")
+        self.ghost_md.content = "  \n".join(lines)
+
+    # ------------------------------------------------------------------ hooks into ClientView
+    def _new_nodes(self, res: Result) -> Any:
+        nodes = super()._new_nodes(res)
+        try:
+            self.ghost_track = self.ghost.track(res, self.ghost_event)
+            self.ghost_error = None
+        except InputError as exc:  # a re-reconstruction without the event: the ghost waits at the main start
+            self.ghost_error = str(exc)
+            self.ghost_track = self.ghost.track(res, "start")
+        if self.ghost_nodes is not None:
+            self.ghost_nodes.remove()
+        self._ghost_gen += 1
+        assert res.layout is not None
+        g = self.ghost.result
+        path = g.path if not res.settings.attitude_only else scene.display_path(np.zeros((1, 3)))
+        self.ghost_nodes = GhostNodes(self.client.scene, self.mesh, res.layout.body, path, self.ghost.name,
+                                      prefix=f"/ghost{self._ghost_gen}")
+        self.ghost_nodes.visible = bool(self.ghost_show.value)
+        return nodes
+
+    def render(self, force: bool = False) -> None:
+        """As :meth:`ClientView.render`, with the ghost's pose in the same atomic batch (its panel line as throttled)."""
+        with self.client.atomic():
+            before = self._last_panel
+            super().render(force)
+            if self.ghost_nodes is not None and self.ghost_track is not None:
+                self.ghost_nodes.update(self.ghost_track, self.pb.k)
+                if force or self._last_panel != before:
+                    self._ghost_text()
+
+    def fit_camera(self) -> Any:
+        """As :meth:`ClientView.fit_camera`, with the ghost's path (when shown) inside the view."""
+        fov, aspect = self._camera_shape()
+        layout = self.result.layout
+        assert layout is not None
+        if self.ghost_track is not None and bool(self.ghost_show.value):
+            layout = layout_with_points(layout, self.ghost.result.path.points
+                                        if not self.result.settings.attitude_only else np.zeros((1, 3)))
+        fit = scene_fit(layout, fov, aspect, classroom=bool(self.show_classroom.value))
+        with self.client.atomic():
+            self._set_camera(fit.position, fit.look_at, fit.near, fit.far)
+        self.camera_fit = fit
+        self.fits += 1
+        return fit
