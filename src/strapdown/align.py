@@ -232,12 +232,12 @@ class GhostTrack:
         >>> tr = GhostTrack("onset", -0.25, 1.0, 1.25, np.zeros(1), np.zeros(1), np.zeros((1, 4)),
         ...                 np.zeros((1, 3)), np.ones(1, bool), 100.0, 50.0, True)
         >>> tr.describe("B")
-        'ghost B · aligned on onset (main 1 s, ghost 1.25 s) · offset −0.25 s · resampled 50 Hz → 100 Hz'
+        'ghost trial B · aligned on onset (main 1 s, ghost 1.25 s) · offset −0.25 s · resampled 50 Hz → 100 Hz'
         """
         off = f"{self.offset_s:+.6g} s".replace("-", "−")
         rate = (f"resampled {self.rate_ghost_hz:.6g} Hz → {self.rate_main_hz:.6g} Hz" if self.resampled
                 else f"same rate {self.rate_main_hz:.6g} Hz")
-        return (f"ghost {name} · aligned on {self.event} (main {self.t_event_main:.6g} s, ghost "
+        return (f"ghost trial {name} · aligned on {self.event} (main {self.t_event_main:.6g} s, ghost "
                 f"{self.t_event_ghost:.6g} s) · offset {off} · {rate}")
 
 

@@ -35,11 +35,12 @@ from .viser_nodes import scene_fit
 from .viser_panel import ClientView
 from .viser_plots import GHOST_COLOR, GHOST_PREFIX
 
-__all__ = ["GhostSource", "GhostNodes", "GhostClientView", "GHOST_RGB", "layout_with_points", "ghost_columns"]
+__all__ = ["GhostSource", "GhostNodes", "GhostClientView", "GHOST_RGB", "layout_with_points", "ghost_columns",
+           "side_shift"]
 
 GHOST_RGB = tuple(int(GHOST_COLOR[i : i + 2], 16) for i in (1, 3, 5))
 """Colour of the ghost body, path and chart traces (the charts' :data:`~strapdown.viz.viser_plots.GHOST_COLOR`)."""
-GHOST_OPACITY = 0.45
+GHOST_OPACITY = 0.55
 
 
 class GhostSource:
@@ -100,6 +101,21 @@ def layout_with_points(layout: scene.Layout, points: np.ndarray) -> scene.Layout
     return replace(layout, lo=np.minimum(lo, p.min(axis=0)), hi=np.maximum(hi, p.max(axis=0)))
 
 
+def side_shift(layout: scene.Layout) -> np.ndarray:
+    """Where a side-by-side ghost is drawn relative to the main trial (3,) m: to its −y side,
+    clear of the main path's box by three body lengths.
+
+    ``Δp = (0, −(hi_y − lo_y + 3 b), 0)`` with the box ``lo``/``hi`` and body length ``b`` of ``layout``.
+
+    >>> L = scene.layout_for(np.array([[0.0, 0, 0], [1.0, 2, 0]]), np.zeros((2, 3)), np.zeros((2, 3)))
+    >>> bool(side_shift(L)[1] == -(2.0 + 3 * L.body))
+    True
+    """
+    lo = np.asarray(layout.lo if layout.lo is not None else layout.center, float)
+    hi = np.asarray(layout.hi if layout.hi is not None else layout.center, float)
+    return np.array([0.0, -(hi[1] - lo[1] + 3.0 * layout.body), 0.0])
+
+
 class GhostNodes:
     """The ghost's scene nodes under one root: translucent body, its path, a name label.
 
@@ -124,12 +140,12 @@ class GhostNodes:
         self.root = scene_api.add_frame(prefix, show_axes=False)
         if len(path.segments):
             self.path = scene_api.add_line_segments(f"{prefix}/path", path.segments.astype(np.float32), GHOST_RGB,
-                                                    thickness=2.5, thickness_units="screen")
+                                                    thickness=3.5, thickness_units="screen")
         self.body = scene_api.add_frame(f"{prefix}/body", show_axes=False)
         for i, (v, f, _rgb) in enumerate(mesh):
             scene_api.add_mesh_simple(f"{prefix}/body/mesh{i}", v, f, color=GHOST_RGB, scale=size, side="double",
                                       flat_shading=True, opacity=GHOST_OPACITY, cast_shadow=False, receive_shadow=False)
-        self.label = scene_api.add_label(f"{prefix}/label", f"ghost: {name}", position=(0.0, 0.0, 0.0),
+        self.label = scene_api.add_label(f"{prefix}/label", f"ghost trial: {name}", position=(0.0, 0.0, 0.0),
                                          font_screen_scale=0.9)
 
     @property
@@ -177,16 +193,29 @@ class GhostClientView(ClientView):
     def _build_gui(self, gui: Any) -> None:
         super()._build_gui(gui)
         # Right under the header line (order between the header and the drift banner).
-        with gui.add_folder("Ghost", order=self.drift_md.order - 0.5):
+        with gui.add_folder("Ghost trial", order=self.drift_md.order - 0.5):
             self.ghost_md = gui.add_markdown("")
-            self.ghost_show = gui.add_checkbox("Show ghost", initial_value=True)
+            self.ghost_show = gui.add_checkbox("Show ghost trial", initial_value=True)
             self.ghost_align = gui.add_dropdown("Ghost alignment", align.EVENTS, initial_value=self.ghost_event)
+            self.ghost_beside = gui.add_checkbox("Side by side", initial_value=False,
+                                                 hint="Draw the ghost trial to the side of the main one instead of "
+                                                 "over it (on by itself for attitude only, where both sit at the origin)")
         for ch in self.charts:
             ch.overlay = self._overlay
 
         @self.ghost_show.on_update
         def _(_e: Any) -> None:
             self.set_ghost_visible(bool(self.ghost_show.value))
+
+        @self.ghost_beside.on_update
+        def _(event: Any) -> None:
+            if event.client is None:  # set by _new_nodes itself, which places the nodes
+                return
+            with self.lock:
+                if self.ghost_nodes is not None:
+                    self.ghost_nodes.root.position = self.ghost_offset()
+                self.fit_camera()
+                self.render(force=True)
 
         @self.ghost_align.on_update
         def _(event: Any) -> None:
@@ -199,6 +228,11 @@ class GhostClientView(ClientView):
         return ghost_columns(self.ghost, self.ghost_track, channel)
 
     # ------------------------------------------------------------------ ghost state
+    def ghost_offset(self) -> np.ndarray:
+        """Where the ghost is drawn relative to its own positions (3,) m: 0 over the main trial, else :func:`side_shift`."""
+        assert self.result.layout is not None
+        return side_shift(self.result.layout) if bool(self.ghost_beside.value) else np.zeros(3)
+
     def set_ghost_visible(self, on: bool) -> None:
         """Show or hide the ghost (body, path, chart traces)."""
         with self.lock:
@@ -233,7 +267,8 @@ class GhostClientView(ClientView):
             hold = "" if tr.inside[k] else (" — before its start: holding its first pose"
                                             if tg < float(self.ghost.result.time[0]) else
                                             " — after its end: holding its last pose")
-            lines.append(f"ghost t = **{tg:.4f} s**{hold}")
+            side = " · drawn side by side" if bool(self.ghost_beside.value) else ""
+            lines.append(f"ghost t = **{tg:.4f} s**{hold}{side}")
         if self.ghost_error:
             lines.append(f"<span style='color:#c00'>⚠ {html.escape(self.ghost_error)}</span>")
         self.ghost_md.content = "  \n".join(lines)
@@ -256,6 +291,9 @@ class GhostClientView(ClientView):
         self.ghost_nodes = GhostNodes(self.client.scene, self.mesh, res.layout.body, path, self.ghost.name,
                                       prefix=f"/ghost{self._ghost_gen}")
         self.ghost_nodes.visible = bool(self.ghost_show.value)
+        if res.settings.attitude_only and not self.ghost_beside.value:
+            self.ghost_beside.value = True  # both would sit at the origin, one inside the other
+        self.ghost_nodes.root.position = self.ghost_offset()
         return nodes
 
     def render(self, force: bool = False) -> None:
@@ -274,8 +312,9 @@ class GhostClientView(ClientView):
         layout = self.result.layout
         assert layout is not None
         if self.ghost_track is not None and bool(self.ghost_show.value):
-            layout = layout_with_points(layout, self.ghost.result.path.points
-                                        if not self.result.settings.attitude_only else np.zeros((1, 3)))
+            pts = self.ghost.result.path.points if not self.result.settings.attitude_only else np.zeros((1, 3))
+            shift = self.ghost_offset()
+            layout = layout_with_points(layout, np.vstack([pts + shift, pts[:1] + shift + [0, 0, layout.body]]))
         fit = scene_fit(layout, fov, aspect, classroom=bool(self.show_classroom.value))
         with self.client.atomic():
             self._set_camera(fit.position, fit.look_at, fit.near, fit.far)
