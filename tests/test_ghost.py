@@ -177,3 +177,53 @@ def test_cli_unalignable_ghost_is_one_line_exit_2(tmp_path):
 def test_cli_ghost_with_export_is_refused(tmp_path):
     r = _view("tumble", "--ghost", "coning", "--export", str(tmp_path / "x.viser"))
     assert r.returncode == 2 and "--export" in r.stderr
+
+
+def test_show_viser_with_a_ghost_from_python():
+    """``sd.show(rec, viewer="viser", ghost=rec2)``: the app holds the ghost, aligned as asked."""
+    from conftest import import_or_require
+
+    import_or_require("IPython", "sd.show returns IPython displays")
+    a, b = from_scenario("sled"), _shifted(from_scenario("sled"), 0.3)
+    ra, rb = _rec(a), _rec(b)
+    frame = sd.show(ra, viewer="viser", ghost=rb, ghost_align="peak")
+    try:
+        app = frame.app
+        assert app.ghost is not None and app.ghost_align == "peak"
+        assert app.ghost.track(app.default, "peak").offset_s == pytest.approx(-0.3, abs=1e-12)
+    finally:
+        frame.app.stop()
+
+
+def test_cli_view_with_ghost_serves_and_says_the_alignment(tmp_path):
+    """``strapdown view sled --ghost F.csv --ghost-align peak``: the ghost line is printed, SIGTERM stops it."""
+    import os
+    import re
+    import signal
+
+    from strapdown.io.csv import write_csv
+
+    g = from_scenario("sled", peak_decel_g=35.0, pulse_time_s=0.13)
+    csv = write_csv(tmp_path / "hard.csv", g.trial.with_(name="hard"))
+    proc = subprocess.Popen([sys.executable, "-m", "strapdown", "view", "sled", "--ghost", str(csv), "--ghost-align",
+                             "peak", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        lines: list[str] = []
+        while not any(line.startswith("strapdown: ghost trial") for line in lines):
+            line = proc.stdout.readline()
+            assert line, "".join(lines)  # EOF: the viewer exited
+            lines.append(line)
+        text = "".join(lines)
+        assert re.search(r"showing sled at http://127\.0\.0\.1:\d+/", text), text
+        # peak of |a| at the pulse: 0.1 s in the sled, 0.13 s in the ghost
+        m = re.search(r"aligned on peak \(main ([\d.]+) s, ghost ([\d.]+) s\) · offset ([−+][\d.]+) s", text)
+        assert m, text
+        ta, tg = float(m.group(1)), float(m.group(2))
+        assert abs((tg - ta) - 0.03) < 2e-3 and m.group(3).startswith("−")
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

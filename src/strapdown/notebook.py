@@ -50,8 +50,12 @@ def rerun_widget(rec: Any, *, truth: Any = None, seq: str = "ZYX", width: int | 
     return viewer
 
 
-def viser_frame(rec: Any, *, truth: Any = None, height: int = 600):
-    """Start strapdown's viser app for ``rec`` on 127.0.0.1 and return an IPython ``IFrame`` of it."""
+def viser_frame(rec: Any, *, truth: Any = None, height: int = 600, ghost: Any = None, ghost_align: str = "onset"):
+    """Start strapdown's viser app for ``rec`` on 127.0.0.1 and return an IPython ``IFrame`` of it.
+
+    ``ghost``: a second reconstruction shown as a ghost trial beside ``rec``, time-aligned on
+    ``ghost_align`` (:data:`strapdown.align.EVENTS`), see :mod:`strapdown.viz.viser_ghost`.
+    """
     import socket
 
     from IPython.display import IFrame
@@ -62,9 +66,13 @@ def viser_frame(rec: Any, *, truth: Any = None, height: int = 600):
     with socket.socket() as s:  # a free port now; viser moves on by itself if it is taken meanwhile
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    loaded = Loaded(trial=rec.trial, initial=rec.initial, truth=truth,
-                    meta={"source": rec.trial.name or "notebook", "gravity_m_s2": [float(g) for g in rec.gravity]})
-    app = ViserApp(loaded, host="127.0.0.1", port=port)
+    def as_loaded(r: Any, t: Any) -> Any:
+        return Loaded(trial=r.trial, initial=r.initial, truth=t,
+                      meta={"source": r.trial.name or "notebook", "gravity_m_s2": [float(g) for g in r.gravity]})
+
+    loaded = as_loaded(rec, truth)
+    app = ViserApp(loaded, host="127.0.0.1", port=port, ghost=None if ghost is None else as_loaded(ghost, None),
+                   ghost_align=ghost_align)
     _SERVERS.append(app)
     frame = IFrame(app.url, width="100%", height=height)
     # so a caller can stop it: frame.app.stop() (IFrame declares no such attribute, hence setattr)
@@ -81,6 +89,8 @@ def show(rec: Any, viewer: str = "rerun", **kwargs: Any):
     viewer : {"rerun", "viser"}
     **kwargs
         ``truth=`` (a scenario's :class:`~strapdown.scenarios.Truth`, drawn beside the result),
+        ``ghost=`` (viser: a second reconstruction drawn as a ghost trial, aligned on ``ghost_align=``,
+        ``"onset"`` by default),
         ``seq=`` (Euler sequence, rerun), ``width=``/``height=`` (pixels).
 
     Returns
