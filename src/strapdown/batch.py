@@ -84,6 +84,12 @@ SUMMARY_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("truth_max_attitude_error_rad", "float64", "max attitude error against the file's truth, rad"),
     ("truth_max_position_error_m", "float64", "max position error against the file's truth, m"),
     ("truth_max_velocity_error_m_s", "float64", "max velocity error against the file's truth, m/s"),
+    ("ref_source", "string", "the loaded reference (meta['reference']: kind and columns), e.g. optical opt_q*"),
+    ("ref_samples", "int64", "instants where the reference exists (occlusions left out)"),
+    ("ref_attitude_error_max_deg", "float64", "max attitude error against the reference (matched at its first sample), deg"),
+    ("ref_attitude_error_rms_deg", "float64", "RMS attitude error against the reference, deg"),
+    ("ref_position_error_max_m", "float64", "max position error against the reference positions, m"),
+    ("ref_position_error_rms_m", "float64", "RMS position error against the reference positions, m"),
     ("input_sha256", "string", "SHA-256 of the input file (of the name for a scenario)"),
     ("worker", "string", "Dask worker address that ran the trial"),
     ("seconds", "float64", "wall time of the trial on its worker, s"),
@@ -287,6 +293,11 @@ def _metrics(loaded: Any, rec: Any, seq: str) -> dict[str, Any]:
         m["truth_max_attitude_error_rad"] = float(quat.angle_between(rec.quaternion, truth.quaternion).max())
         m["truth_max_position_error_m"] = float(np.linalg.norm(rec.position - truth.position, axis=1).max())
         m["truth_max_velocity_error_m_s"] = float(np.linalg.norm(rec.velocity - truth.velocity, axis=1).max())
+    ref = (getattr(loaded, "meta", None) or {}).get("reference")
+    if ref is not None and (getattr(ref, "quaternion", None) is not None or getattr(ref, "position", None) is not None):
+        from .reference_error import reference_errors
+
+        m.update(reference_errors(rec, ref), ref_source=f"{ref.kind}: {ref.source}")
     import importlib
 
     for mod in METRIC_MODULES:
