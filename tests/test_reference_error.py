@@ -10,19 +10,21 @@ import pytest
 from strapdown import batch
 from strapdown import quaternion as quat
 
-W, C, B = 0.5, 0.05, 0.2  # rad/s body rate about z, rad/s extra reference rate, m/s reference speed along x
-R0 = quat.quaternion_from_axis_angle(np.array([1.0, 0.0, 0.0]), 0.3)  # the reference's own lab frame
+W, C, B, V = 0.5, 0.05, 0.2, 0.3  # rad/s body rate about z, rad/s extra reference rate, m/s extra reference
+# speed along x, m/s the sensor's own (initial, constant) speed along x
+R0 = quat.quaternion_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.3)  # the reference's lab frame (turns x)
 MISSING = slice(50, 60)  # occluded reference rows (NaN)
 
 
 def _csv(path, n=201, rate=100.0):
-    """Still sensor turning at W about z; the reference turns at W + C (in its frame R0) and moves at B along x.
+    """Sensor gliding at V along x (``--v0``) and turning at W about z; the reference, in its own lab frame
+    R0, turns at W + C and moves at V + B along x.
 
-    After matching at the first sample the attitude error is exactly C·t and the position error B·t.
+    After matching at the first sample (A = R0⁻¹) the attitude error is exactly C·t and the position error B·t.
     """
     t = np.arange(n) / rate
     q = quat.multiply(np.broadcast_to(R0, (n, 4)), quat.quaternion_from_axis_angle(np.array([0.0, 0, 1]), (W + C) * t))
-    p = np.stack([B * t, 0 * t, 0 * t], 1)
+    p = quat.rotate(np.broadcast_to(R0, (n, 4)), np.stack([(V + B) * t, 0 * t, 0 * t], 1))
     q[MISSING] = np.nan
     p[MISSING] = np.nan
     cols = [t, 0 * t, 0 * t, 0 * t + 9.80665, 0 * t, 0 * t, 0 * t + W, *q.T, *p.T]
@@ -37,7 +39,7 @@ def _csv(path, n=201, rate=100.0):
 
 def test_summary_error_against_hand_written_reference(tmp_path):
     t = _csv(tmp_path / "turn.csv")
-    row = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"))
+    row = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), ["--v0", f"{V} 0 0"])
     assert row["status"] == "ok", row["error"]
     assert row["ref_samples"] == len(t) == 191
     assert row["ref_source"].startswith("reference: ref_q")

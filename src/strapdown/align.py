@@ -113,8 +113,7 @@ def slerp(q0: np.ndarray, q1: np.ndarray, h: np.ndarray) -> np.ndarray:
     q1 = quat.normalize(np.asarray(q1, float))
     h = np.asarray(h, float)[:, None]
     rel = quat.multiply(quat.conjugate(q0), q1)
-    rel = np.where(rel[:, :1] < 0, -rel, rel)  # shorter arc
-    phi = quat.rotvec_from_quaternion(rel)  # (M, 3) rad
+    phi = quat.rotvec_from_quaternion(rel)  # (M, 3) rad, angle in [0, π]: the shorter arc
     return quat.normalize(quat.multiply(q0, quat.quaternion_from_rotvec(phi * h)))
 
 
