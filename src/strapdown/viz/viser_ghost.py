@@ -187,6 +187,8 @@ class GhostClientView(ClientView):
         self.ghost_nodes: GhostNodes | None = None
         self.ghost_error: str | None = None
         self._ghost_gen = 0
+        self._overlay_track: align.GhostTrack | None = None  # the alignment _overlay_cache was computed for
+        self._overlay_cache: dict[str, Any] = {}  # channel -> ghost_columns(...)
         super().__init__(client, model, mesh, result)
 
     # ------------------------------------------------------------------ GUI
@@ -223,9 +225,15 @@ class GhostClientView(ClientView):
                 self.set_ghost_event(str(self.ghost_align.value))
 
     def _overlay(self, channel: str) -> tuple[tuple[str, ...], np.ndarray] | None:
-        if self.ghost_track is None or not bool(self.ghost_show.value):
+        tr = self.ghost_track
+        if tr is None or not bool(self.ghost_show.value):
             return None
-        return ghost_columns(self.ghost, self.ghost_track, channel)
+        # Resampled once per (alignment, channel): the charts refresh several times a second while playing.
+        if self._overlay_track is not self.ghost_track:
+            self._overlay_track, self._overlay_cache = self.ghost_track, {}
+        if channel not in self._overlay_cache:
+            self._overlay_cache[channel] = ghost_columns(self.ghost, tr, channel)
+        return self._overlay_cache[channel]
 
     # ------------------------------------------------------------------ ghost state
     def ghost_offset(self) -> np.ndarray:
