@@ -89,6 +89,8 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         tr = view.ghost_track
         assert tr is not None and tr.event == "onset"
         assert f"offset {tr.offset_s:+.6g} s".replace("-", "−") in view.ghost_md.content
+        assert tr.resampled and "resampled 5000 Hz → 10000 Hz" in view.ghost_md.content  # the ghost is at half rate
+        assert tr.offset_s == pytest.approx(tr.t_event_main - tr.t_event_ghost) and tr.offset_s < 0  # later pulse
         # the slider drives both: at the main sample k the ghost shows its pose at t_k − Δ
         page.get_by_role("button", name="end", exact=True).click()
         k = len(view.result.time) - 1
@@ -116,6 +118,10 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
 
         _wait(ghost_chart, what="the ghost's trace on the position chart")
         assert any(lab.startswith("ghost sled 35 g: ") for lab in view.charts[0].last.labels)
+        legend = page.locator(".u-legend").get_by_text("ghost sled 35 g: x").first  # the ghost's legend entry
+        legend.scroll_into_view_if_needed()
+        legend.wait_for()
+        frames(page)
         page.screenshot(path=str(artifacts / "viser_ghost_chart.png"))
         # hide it from the GUI: no ghost pixels in the scene, no ghost trace in the chart
         page.get_by_label("Show ghost trial").uncheck()
