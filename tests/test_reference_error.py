@@ -47,6 +47,9 @@ def test_summary_error_against_hand_written_reference(tmp_path):
     assert row["ref_attitude_error_rms_deg"] == pytest.approx(math.degrees(C * math.sqrt(np.mean(t**2))), abs=1e-9)
     assert row["ref_position_error_max_m"] == pytest.approx(B * 2.0, abs=1e-9)
     assert row["ref_position_error_rms_m"] == pytest.approx(B * math.sqrt(np.mean(t**2)), abs=1e-9)
+    again = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), ["--v0", f"{V} 0 0"])
+    assert again["status"] == "skipped"  # up to date: the row comes back from the manifest, errors included
+    assert {k: again[k] for k in row if k.startswith("ref_")} == {k: row[k] for k in row if k.startswith("ref_")}
     table = batch.summary_table([row])
     assert table.schema.field("ref_attitude_error_max_deg").metadata[b"description"].startswith(b"max attitude")
     assert str(table.schema.field("ref_samples").type) == "int64"
