@@ -269,7 +269,7 @@ class GhostClientView(ClientView):
         tr = self.ghost_track
         lines = []
         if tr is not None:
-            lines.append(html.escape(tr.describe(f"`{self.ghost.name}`")).replace("&#x27;", "'").replace("&#x60;", "`"))
+            lines.append(tr.describe(f"`{self.ghost.name.replace('`', '')}`"))  # markdown: the name as code
             k = self.pb.k
             tg = float(tr.ghost_time[k])
             hold = "" if tr.inside[k] else (" — before its start: holding its first pose"
