@@ -13,6 +13,7 @@ import strapdown as sd
 from strapdown import align
 from strapdown import quaternion as quat
 from strapdown.commands.common import from_scenario
+from strapdown.viz.viser_model import CHANNELS
 
 
 def _rec(loaded):
@@ -227,3 +228,35 @@ def test_cli_view_with_ghost_serves_and_says_the_alignment(tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture(scope="module")
+def sled_pair():
+    from strapdown.viz.viser_ghost import GhostSource
+    from strapdown.viz.viser_model import Model
+
+    m = Model(from_scenario("sled"))
+    src = GhostSource(from_scenario("sled", rate_hz=5000.0, peak_decel_g=35.0, pulse_time_s=0.13))
+    res = m.result(m.default_settings)
+    yield res, src, src.track(res, "onset")
+    src.close()
+    m.close()
+
+
+@pytest.mark.parametrize("channel", list(CHANNELS))
+def test_every_chart_channel_with_a_ghost_is_finite(sled_pair, channel):
+    """Each viewer channel with the ghost's trace (the ghost at half the rate): finite arrays, one ghost
+    column per component of the ghost's channel, or no ghost trace where the ghost has no such channel."""
+    from strapdown.viz.viser_ghost import ghost_columns
+    from strapdown.viz.viser_plots import chart_data
+
+    res, src, tr = sled_pair
+    extra = ghost_columns(src, tr, channel)
+    cd = chart_data(res, channel, 0.1, extra=extra)
+    if cd is None:
+        assert extra is None or chart_data(res, channel, 0.1) is None
+        return
+    assert all(np.all(np.isfinite(c)) for c in cd.data)
+    n_ghost = 0 if extra is None else extra[1].shape[1]
+    assert sum(lab.startswith("ghost ") for lab in cd.labels) == n_ghost
+    assert len(cd.data) == 1 + len(cd.labels) + 3

@@ -80,7 +80,7 @@ def ghost_columns(source: GhostSource, track: align.GhostTrack, channel: str) ->
     """
     labels, get, _unit = CHANNELS[channel]
     y = get(source.result)
-    if y is None:
+    if y is None or len(y) != len(source.result.time):  # only channels on the ghost's own samples
         return None
     return tuple(f"{GHOST_PREFIX}{source.name}: {lab}" for lab in labels), track.columns(source.result.time, y)
 
