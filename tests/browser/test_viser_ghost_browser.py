@@ -100,6 +100,16 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         _wait(lambda: view.k == 0 and np.allclose(view.ghost_nodes.body.position, tr.position[0]),
               what="the ghost back at the first sample")
         _wait(lambda: ghost_on_screen(view), what="the ghost body inside the camera's view")
+        # the camera fit covers the ghost's whole path too (it runs further than the main one: a later pulse)
+        from strapdown.viz.viser_state import project
+
+        cam = view.client.camera
+        gp = ghost_app.ghost.result.path.points
+        assert gp[:, 0].max() > view.result.path.points[:, 0].max() + 0.2
+        for pt in (gp[0], gp[-1], gp[np.argmax(gp[:, 0])]):
+            x, y, z = project(pt, np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction),
+                              float(cam.fov), float(cam.aspect))
+            assert abs(x) < 1 and abs(y) < 1 and cam.near < z < cam.far, (pt, x, y, z)
         # its path and body are drawn in the ghost colour
         frames(page)
         shown = _wait(lambda: scene_pixels(page, GHOST_RGB) > 200 and scene_pixels(page, GHOST_RGB),
