@@ -103,13 +103,27 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         # the camera fit covers the ghost's whole path too (it runs further than the main one: a later pulse)
         from strapdown.viz.viser_state import project
 
-        cam = view.client.camera
         gp = ghost_app.ghost.result.path.points
         assert gp[:, 0].max() > view.result.path.points[:, 0].max() + 0.2
-        for pt in (gp[0], gp[-1], gp[np.argmax(gp[:, 0])]):
-            x, y, z = project(pt, np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction),
-                              float(cam.fov), float(cam.aspect))
-            assert abs(x) < 1 and abs(y) < 1 and cam.near < z < cam.far, (pt, x, y, z)
+
+        def ghost_path_on_screen():
+            cam = view.client.camera
+            for pt in (gp[0], gp[-1], gp[np.argmax(gp[:, 0])]):
+                x, y, z = project(pt, np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction),
+                                  float(cam.fov), float(cam.aspect))
+                if not (abs(x) < 1 and abs(y) < 1 and cam.near < z < cam.far):
+                    return False
+            return True
+
+        assert ghost_path_on_screen()
+        # without the classroom (which widens the fit) the fit is the two paths alone
+        fits = view.fits
+        page.get_by_text("View", exact=True).click()  # the folder is collapsed by default
+        page.get_by_label("Show classroom (gimbal, Euler ghost)").uncheck()
+        _wait(lambda: view.fits > fits, what="the re-fit without the classroom")
+        _wait(ghost_path_on_screen, what="the ghost's path inside the fit")
+        page.get_by_label("Show classroom (gimbal, Euler ghost)").check()
+        _wait(lambda: view.fits > fits + 1, what="the re-fit with the classroom")
         # its path and body are drawn in the ghost colour
         frames(page)
         shown = _wait(lambda: scene_pixels(page, GHOST_RGB) > 200 and scene_pixels(page, GHOST_RGB),
