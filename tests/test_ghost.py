@@ -124,7 +124,7 @@ def test_constant_signal_cannot_be_aligned_on_onset():
 
 
 def test_chart_overlay_adds_ghost_series_in_the_ghost_colour():
-    from strapdown.viz.viser_ghost import GhostSource, ghost_columns, layout_with_points
+    from strapdown.viz.viser_ghost import GhostSource, ghost_columns
     from strapdown.viz.viser_model import Model
     from strapdown.viz.viser_plots import GHOST_COLOR, _styles, chart_data
 
@@ -143,8 +143,6 @@ def test_chart_overlay_adds_ghost_series_in_the_ghost_colour():
     st = _styles(cd.labels)
     assert [s["stroke"] for s in st[3:]] == [GHOST_COLOR] * 3 and GHOST_COLOR not in [s["stroke"] for s in st[:3]]
     assert ghost_columns(src, tr, "attitude error (quaternion vs Euler path)") is None  # no Euler run for the ghost
-    L = layout_with_points(res.layout, src.result.path.points)
-    assert np.all(L.hi >= src.result.path.points.max(0)) and np.all(L.lo <= src.result.path.points.min(0))
     src.close()
     m.close()
 

@@ -73,7 +73,8 @@ def ghost_app():
     from strapdown.viz.viser_app import ViserApp
 
     # A harder sled run as the ghost of the standard one, recorded at half the rate (so it is resampled).
-    g = from_scenario("sled", rate_hz=5000.0, peak_decel_g=35.0, pulse_time_s=0.13, flexion_deg=60.0)
+    g = from_scenario("sled", rate_hz=5000.0, duration_s=0.6, peak_decel_g=35.0, pulse_time_s=0.4,
+                      flexion_time_s=0.45, flexion_deg=60.0)
     g.trial = g.trial.with_(name="sled 35 g")
     a = ViserApp(from_scenario("sled"), host="127.0.0.1", port=0, ghost=g)
     yield a
@@ -104,7 +105,7 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         from strapdown.viz.viser_state import project
 
         gp = ghost_app.ghost.result.path.points
-        assert gp[:, 0].max() > view.result.path.points[:, 0].max() + 0.2
+        assert gp[:, 0].max() > 2 * view.result.path.points[:, 0].max()
 
         def ghost_path_on_screen():
             cam = view.client.camera
@@ -128,6 +129,10 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         frames(page)
         shown = _wait(lambda: scene_pixels(page, GHOST_RGB) > 200 and scene_pixels(page, GHOST_RGB),
                       what="ghost-coloured pixels in the scene")
+        view.seek(0.2)  # both bodies under way: the main one past its pulse, the ghost before its later one
+        k = view.k
+        _wait(lambda: np.allclose(view.ghost_nodes.body.position, tr.position[k]), what="the ghost at t = 0.2 s")
+        frames(page)
         page.screenshot(path=str(artifacts / "viser_ghost_scenarios.png"))
         # the chart overlays the ghost's trace of the same channel
         page.get_by_role("tab", name="Plots").click()

@@ -22,7 +22,6 @@ it is handed.
 from __future__ import annotations
 
 import html
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -31,11 +30,12 @@ from .. import align
 from ..trial import InputError
 from . import scene
 from .viser_model import CHANNELS, Model, Result
-from .viser_nodes import scene_fit
+from . import viser_state as vs
+from .viser_nodes import SceneNodes, scene_fit
 from .viser_panel import ClientView
 from .viser_plots import GHOST_COLOR, GHOST_PREFIX
 
-__all__ = ["GhostSource", "GhostNodes", "GhostClientView", "GHOST_RGB", "layout_with_points", "ghost_columns",
+__all__ = ["GhostSource", "GhostNodes", "GhostClientView", "GHOST_RGB", "ghost_columns",
            "side_shift"]
 
 GHOST_RGB = tuple(int(GHOST_COLOR[i : i + 2], 16) for i in (1, 3, 5))
@@ -83,22 +83,6 @@ def ghost_columns(source: GhostSource, track: align.GhostTrack, channel: str) ->
     if y is None or len(y) != len(source.result.time):  # only channels on the ghost's own samples
         return None
     return tuple(f"{GHOST_PREFIX}{source.name}: {lab}" for lab in labels), track.columns(source.result.time, y)
-
-
-def layout_with_points(layout: scene.Layout, points: np.ndarray) -> scene.Layout:
-    """``layout`` whose bounding box ``lo``/``hi`` (m) also covers ``points`` (M, 3) m (NaN rows ignored).
-
-    >>> L = scene.layout_for(np.array([[0.0, 0, 0], [1.0, 1, 1]]), np.zeros((2, 3)), np.zeros((2, 3)))
-    >>> layout_with_points(L, np.array([[5.0, -2, 0]])).hi.tolist(), layout_with_points(L, np.array([[5.0, -2, 0]])).lo.tolist()
-    ([5.0, 1.0, 1.0], [0.0, -2.0, 0.0])
-    """
-    p = np.asarray(points, float).reshape(-1, 3)
-    p = p[np.all(np.isfinite(p), axis=1)]
-    if not len(p):
-        return layout
-    lo = np.array(layout.lo if layout.lo is not None else layout.center, float)
-    hi = np.array(layout.hi if layout.hi is not None else layout.center, float)
-    return replace(layout, lo=np.minimum(lo, p.min(axis=0)), hi=np.maximum(hi, p.max(axis=0)))
 
 
 def side_shift(layout: scene.Layout) -> np.ndarray:
@@ -187,6 +171,9 @@ class GhostClientView(ClientView):
         self.ghost_nodes: GhostNodes | None = None
         self.ghost_error: str | None = None
         self._ghost_gen = 0
+        self.ghost_shift = np.zeros(3)  # m, where the ghost is drawn relative to its own positions
+        assert result.layout is not None  # Model._run sets it
+        self.scene_layout: scene.Layout = result.layout  # both trials' layout: set by _new_nodes
         self._overlay_track: align.GhostTrack | None = None  # the alignment _overlay_cache was computed for
         self._overlay_cache: dict[str, Any] = {}  # channel -> ghost_columns(...)
         super().__init__(client, model, mesh, result)
@@ -213,11 +200,7 @@ class GhostClientView(ClientView):
         def _(event: Any) -> None:
             if event.client is None:  # set by _new_nodes itself, which places the nodes
                 return
-            with self.lock:
-                if self.ghost_nodes is not None:
-                    self.ghost_nodes.root.position = self.ghost_offset()
-                self.fit_camera()
-                self.render(force=True)
+            self.set_result(self.result)  # a new layout for the new placement: the scene is rebuilt
 
         @self.ghost_align.on_update
         def _(event: Any) -> None:
@@ -236,10 +219,6 @@ class GhostClientView(ClientView):
         return self._overlay_cache[channel]
 
     # ------------------------------------------------------------------ ghost state
-    def ghost_offset(self) -> np.ndarray:
-        """Where the ghost is drawn relative to its own positions (3,) m: 0 over the main trial, else :func:`side_shift`."""
-        assert self.result.layout is not None
-        return side_shift(self.result.layout) if bool(self.ghost_beside.value) else np.zeros(3)
 
     def set_ghost_visible(self, on: bool) -> None:
         """Show or hide the ghost (body, path, chart traces)."""
@@ -283,7 +262,17 @@ class GhostClientView(ClientView):
 
     # ------------------------------------------------------------------ hooks into ClientView
     def _new_nodes(self, res: Result) -> Any:
-        nodes = super()._new_nodes(res)
+        """As :meth:`ClientView._new_nodes`, on a layout covering both paths (the classroom beyond both,
+        one body size for both), then the ghost's nodes."""
+        assert res.layout is not None  # Model._run sets it
+        if res.settings.attitude_only and not self.ghost_beside.value:
+            self.ghost_beside.value = True  # both would sit at the origin, one inside the other
+        self.ghost_shift = side_shift(res.layout) if bool(self.ghost_beside.value) else np.zeros(3)
+        self.scene_layout = self._layout_for(res)
+        self._gen += 1
+        nodes = SceneNodes(self.client.scene, self.scene_layout, self.mesh, prefix=f"/view{self._gen}")
+        nodes.set_result(res)
+        nodes.classroom.visible = bool(self.show_classroom.value)
         try:
             self.ghost_track = self.ghost.track(res, self.ghost_event)
             self.ghost_error = None
@@ -293,16 +282,24 @@ class GhostClientView(ClientView):
         if self.ghost_nodes is not None:
             self.ghost_nodes.remove()
         self._ghost_gen += 1
-        assert res.layout is not None
-        g = self.ghost.result
-        path = g.path if not res.settings.attitude_only else scene.display_path(np.zeros((1, 3)))
-        self.ghost_nodes = GhostNodes(self.client.scene, self.mesh, res.layout.body, path, self.ghost.name,
-                                      prefix=f"/ghost{self._ghost_gen}")
+        self.ghost_nodes = GhostNodes(self.client.scene, self.mesh, self.scene_layout.body, self._ghost_path(res),
+                                      self.ghost.name, prefix=f"/ghost{self._ghost_gen}")
         self.ghost_nodes.visible = bool(self.ghost_show.value)
-        if res.settings.attitude_only and not self.ghost_beside.value:
-            self.ghost_beside.value = True  # both would sit at the origin, one inside the other
-        self.ghost_nodes.root.position = self.ghost_offset()
+        self.ghost_nodes.root.position = self.ghost_shift
         return nodes
+
+    def _ghost_path(self, res: Result) -> scene.DisplayPath:
+        """The ghost's drawn path (held at the origin when the main view is attitude only)."""
+        return self.ghost.result.path if not res.settings.attitude_only else scene.display_path(np.zeros((1, 3)))
+
+    def _layout_for(self, res: Result) -> scene.Layout:
+        """Sizes and places for both trials: the main path (and its reference), and the ghost's path where drawn."""
+        assert res.layout is not None
+        pts = [res.path.points, self._ghost_path(res).points + self.ghost_shift]
+        if res.truth_path is not None:
+            pts.append(res.truth_path.points)
+        idx = res.path.index
+        return scene.layout_for(np.vstack(pts), res.velocity[idx], res.acceleration[idx])
 
     def render(self, force: bool = False) -> None:
         """As :meth:`ClientView.render`, with the ghost's pose in the same atomic batch (its panel line as throttled)."""
@@ -314,15 +311,19 @@ class GhostClientView(ClientView):
                 if force or self._last_panel != before:
                     self._ghost_text()
 
-    def fit_camera(self) -> Any:
-        """As :meth:`ClientView.fit_camera`, with the ghost's path (when shown) inside the view."""
+    def focus_gimbal(self) -> None:
+        """As :meth:`ClientView.focus_gimbal`, where this tab put the classroom (beyond both paths)."""
+        L = self.scene_layout
+        r = 1.5 * L.exhibit
         fov, aspect = self._camera_shape()
-        layout = self.result.layout
+        fit = vs.fit_camera(L.classroom - r, L.classroom + np.array([L.spacing, 0.0, 0.0]) + r, fov, aspect, shift=0.35)
+        self._set_camera(fit.position, fit.look_at, fit.near, max(fit.far, getattr(self, "camera_fit", fit).far))
+
+    def fit_camera(self) -> Any:
+        """As :meth:`ClientView.fit_camera`, on the layout of both paths (the main one alone while the ghost is hidden)."""
+        fov, aspect = self._camera_shape()
+        layout = self.result.layout if not bool(self.ghost_show.value) else self.scene_layout
         assert layout is not None
-        if self.ghost_track is not None and bool(self.ghost_show.value):
-            pts = self.ghost.result.path.points if not self.result.settings.attitude_only else np.zeros((1, 3))
-            shift = self.ghost_offset()
-            layout = layout_with_points(layout, np.vstack([pts + shift, pts[:1] + shift + [0, 0, layout.body]]))
         fit = scene_fit(layout, fov, aspect, classroom=bool(self.show_classroom.value))
         with self.client.atomic():
             self._set_camera(fit.position, fit.look_at, fit.near, fit.far)
