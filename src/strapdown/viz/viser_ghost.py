@@ -87,17 +87,17 @@ def ghost_columns(source: GhostSource, track: align.GhostTrack, channel: str) ->
 
 def side_shift(layout: scene.Layout) -> np.ndarray:
     """Where a side-by-side ghost is drawn relative to the main trial (3,) m: to its −y side,
-    clear of the main path's box by three body lengths.
+    one scene extent plus three body lengths away.
 
-    ``Δp = (0, −(hi_y − lo_y + 3 b), 0)`` with the box ``lo``/``hi`` and body length ``b`` of ``layout``.
+    ``Δp = (0, −(e + 3 b), 0)`` with the extent ``e`` (largest side of the main path's box, 1 m for a
+    body at rest) and body length ``b`` of ``layout``: clear of the main path whatever its shape, and
+    far enough apart for two bodies that both sit at the origin (attitude only) to read at a useful size.
 
     >>> L = scene.layout_for(np.array([[0.0, 0, 0], [1.0, 2, 0]]), np.zeros((2, 3)), np.zeros((2, 3)))
-    >>> bool(side_shift(L)[1] == -(2.0 + 3 * L.body))
-    True
+    >>> bool(side_shift(L)[1] == -(2.0 + 3 * L.body)), side_shift(L).tolist()[::2]
+    (True, [0.0, 0.0])
     """
-    lo = np.asarray(layout.lo if layout.lo is not None else layout.center, float)
-    hi = np.asarray(layout.hi if layout.hi is not None else layout.center, float)
-    return np.array([0.0, -(hi[1] - lo[1] + 3.0 * layout.body), 0.0])
+    return np.array([0.0, -(layout.extent + 3.0 * layout.body), 0.0])
 
 
 class GhostNodes:
