@@ -120,10 +120,10 @@ def test_ghost_drawn_follows_slider_and_hides(ctx, ghost_app, artifacts):
         # without the classroom (which widens the fit) the fit is the two paths alone
         fits = view.fits
         page.get_by_text("View", exact=True).click()  # the folder is collapsed by default
-        page.get_by_label("Show classroom (gimbal, Euler ghost)").uncheck()
+        page.get_by_label("Show classroom (gimbal, Euler body)").uncheck()
         _wait(lambda: view.fits > fits, what="the re-fit without the classroom")
         _wait(ghost_path_on_screen, what="the ghost's path inside the fit")
-        page.get_by_label("Show classroom (gimbal, Euler ghost)").check()
+        page.get_by_label("Show classroom (gimbal, Euler body)").check()
         _wait(lambda: view.fits > fits + 1, what="the re-fit with the classroom")
         # its path and body are drawn in the ghost colour
         frames(page)

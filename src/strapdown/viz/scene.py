@@ -158,7 +158,7 @@ class Layout:
         Drawn length per m/s² of acceleration (s²).
     classroom : (3,) float
         Where the gimbal stands, beside the trajectory (+x of it); the quaternion
-        body (with the Euler ghost) stands ``spacing`` further along +x.
+        body (with the Euler-integrated body) stands ``spacing`` further along +x.
     spacing : float
         Distance between classroom exhibits.
     grid : float

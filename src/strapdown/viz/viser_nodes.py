@@ -84,7 +84,7 @@ LEGEND = (
     ("velocity arrow", VEL, "hidden below the noise floor"),
     ("acceleration arrow", ACC, "inertial, gravity removed; hidden below the noise floor"),
     ("reference (wireframe, dark path)", TRUTH, "truth or optical reference, when the trial has one"),
-    ("Euler-integrated ghost", EULER_COLOR, "over the quaternion body in the classroom, with its error"),
+    ("Euler-integrated body (translucent)", EULER_COLOR, "over the quaternion body in the classroom, with its error"),
     ("gimbal rings outer/middle/inner", RING[0], "turn by θ1, θ2, θ3; pivot rods coloured by body axis"),
 )
 
@@ -168,7 +168,7 @@ class SceneNodes:
         self.ref_body = scene_api.add_mesh_simple(
             f"{prefix}/ref_body", v.astype(np.float32), f, color=TRUTH, wireframe=True,
             scale=(1.1 * b, 0.66 * b, 0.3 * b), visible=False)
-        # Classroom: gimbal and the quaternion body with the Euler-integrated ghost over it.
+        # Classroom: gimbal and the quaternion body with the Euler-integrated body over it.
         o = L.classroom
         e = L.exhibit
         R = 1.2 * e  # outer ring radius
@@ -187,7 +187,7 @@ class SceneNodes:
                             position=tuple(o + [s_, 0, 1.25 * e]))
         self.euler_body = scene_api.add_frame(f"{c}/euler", position=tuple(o + [s_, 0, 0]), show_axes=False)
         self._add_mesh(f"{c}/euler/mesh", 1.04 * e, EULER_COLOR, single=True, opacity=0.45)
-        self.euler_label = scene_api.add_label(f"{c}/euler_label", "Euler-integrated ghost: running…",
+        self.euler_label = scene_api.add_label(f"{c}/euler_label", "Euler-integrated body: running…",
                                                position=tuple(o + [s_, 0, -0.9 * e]))
         self.truth_nodes = [
             scene_api.add_mesh_simple(f"{c}/truth_0", v.astype(np.float32), f, color=TRUTH,
@@ -385,7 +385,7 @@ class SceneNodes:
         if res.euler is not None:
             self.euler_body.wxyz = scene.unit_wxyz(res.euler.quaternion[k])
             err = res.euler_error[k] if res.euler_error is not None else np.nan
-            self.euler_label.text = f"Euler-integrated ghost: {np.degrees(err):.3g}° off"
+            self.euler_label.text = f"Euler-integrated body: {np.degrees(err):.3g}° off"
         if res.truth_q is not None and np.all(np.isfinite(res.truth_q[k])):
             tq = scene.unit_wxyz(res.truth_q[k])
             for n in self.truth_nodes:

@@ -152,7 +152,7 @@ class ClientView:
             self.readout = gui.add_markdown("")
         with gui.add_folder("View", expand_by_default=False):
             self.camera_btn = gui.add_button_group("Camera", ("Fit", "Follow body", "Focus gimbal"))
-            self.show_classroom = gui.add_checkbox("Show classroom (gimbal, Euler ghost)", initial_value=True)
+            self.show_classroom = gui.add_checkbox("Show classroom (gimbal, Euler body)", initial_value=True)
             gui.add_html(legend_html())
         tabs = gui.add_tab_group()
         with tabs.add_tab("Gimbal"):
@@ -479,7 +479,7 @@ class ClientView:
         ref = "truth" if r.truth_q is not None else "the quaternion path"
         if r.euler is not None and r.euler_error is not None:
             mx = _nanmax(r.euler_error[: k + 1])
-            lines.append(f"Euler-integrated ghost vs {ref}: **{_deg(r.euler_error[k])}** (max so far {_deg(mx)})")
+            lines.append(f"Euler-integrated body vs {ref}: **{_deg(r.euler_error[k])}** (max so far {_deg(mx)})")
             if r.euler.singular[: k + 1].any():
                 lines.append("The Euler-integrated angles came within 1° of lock (flagged singular).")
         elif r.euler_failed:
