@@ -51,7 +51,7 @@ def warm(repeats: int = 30) -> list[tuple[str, float, float]]:
     compiled.left_multiply(left, q.copy(order="F"))
     rows = []
     for name, a, b in (
-        ("scan", lambda: quat.cumulative_product(q0, d, out=out), lambda: compiled.cumulative_product(q0, d, out=out)),
+        ("scan", lambda: quat.cumulative_product(q0, d, out=out, compiled=False), lambda: compiled.cumulative_product(q0, d, out=out)),
         ("chaining left ⊗ q", lambda: quat.multiply(left, q, out=q), lambda: compiled.left_multiply(left, q)),
     ):
         ta, tb = [], []

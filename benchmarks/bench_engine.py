@@ -329,10 +329,10 @@ def _memory_child(folder: str) -> None:
     tracemalloc.stop()
     total = peak_rss_bytes()
     kept = sum(getattr(rec, f).nbytes for f in ("time", "position", "velocity", "acceleration", "quaternion",
-                                                "quaternion_norm", "dcm", "angular_velocity",
+                                                "quaternion_norm", "angular_velocity",
                                                 "angular_acceleration", "angular_velocity_body",
                                                 "angular_acceleration_body"))
-    kept += rec.euler("ZYX").nbytes
+    kept += rec.euler("ZYX").nbytes  # rec.dcm is not kept: it is built from q on first use (72 MB at 1e6)
     print(json.dumps({"base_rss": base, "peak_rss": total, "traced_peak": peak, "result_bytes": kept,
                       "n": int(trial.time.shape[0])}))
 

@@ -25,12 +25,13 @@ def test_the_compiled_scan_is_the_numpy_scan_bit_for_bit(n):
     d = _increments(rng, n)
     q0 = rng.normal(size=4)  # any norm: it is carried
     for first in (True, False):
-        want = quat.cumulative_product(q0, d, include_first=first)
+        want = quat.cumulative_product(q0, d, include_first=first, compiled=False)
         got = compiled.cumulative_product(q0, d, include_first=first)
         assert got.shape == want.shape == (n - (0 if first else 1), 4)
         assert np.array_equal(got, want)
     out = np.full((n, 4), np.nan, order="F")
-    assert compiled.cumulative_product(q0, d, out=out) is out and np.array_equal(out, quat.cumulative_product(q0, d))
+    assert compiled.cumulative_product(q0, d, out=out) is out
+    assert np.array_equal(out, quat.cumulative_product(q0, d, compiled=False))
 
 
 @pytest.mark.parametrize("n", [1, 5, 70_000])
@@ -55,9 +56,24 @@ def test_a_scan_longer_than_the_kept_workspace_keeps_nothing():
     n = compiled._KEEP_ROWS + 11
     d = _increments(rng, n, 1e-3)
     before = getattr(compiled._LOCAL, "ws", None)
-    assert np.array_equal(compiled.cumulative_product([1.0, 0, 0, 0], d), quat.cumulative_product([1.0, 0, 0, 0], d))
+    assert np.array_equal(compiled.cumulative_product([1.0, 0, 0, 0], d),
+                          quat.cumulative_product([1.0, 0, 0, 0], d, compiled=False))
     after = getattr(compiled._LOCAL, "ws", None)
     assert after is before or after[0].shape[0] <= compiled._KEEP_ROWS
+
+
+def test_quaternion_cumulative_product_takes_the_compiled_build_when_asked_or_wanted(monkeypatch):
+    rng = np.random.default_rng(11)
+    d = _increments(rng, 500)
+    ref = quat.cumulative_product([1.0, 0, 0, 0], d, compiled=False)
+    calls = []
+    real = compiled.cumulative_product
+    monkeypatch.setattr(compiled, "cumulative_product", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert np.array_equal(quat.cumulative_product([1.0, 0, 0, 0], d, compiled=True), ref) and len(calls) == 1
+    monkeypatch.setenv("STRAPDOWN_COMPILED", "1")
+    assert np.array_equal(quat.cumulative_product([1.0, 0, 0, 0], d), ref) and len(calls) == 2
+    monkeypatch.setenv("STRAPDOWN_COMPILED", "0")
+    assert np.array_equal(quat.cumulative_product([1.0, 0, 0, 0], d), ref) and len(calls) == 2
 
 
 def test_the_choice_follows_the_environment_the_length_and_a_loaded_numba(monkeypatch):

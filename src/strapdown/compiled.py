@@ -191,7 +191,8 @@ def cumulative_product(q0: np.ndarray, increments: np.ndarray, out: np.ndarray |
     --------
     >>> from strapdown import quaternion as quat
     >>> dq = quat.exp_rotvec(np.tile([0.0, 0.0, 0.1], (99, 1)))
-    >>> bool(np.array_equal(cumulative_product([1, 0, 0, 0], dq), quat.cumulative_product([1, 0, 0, 0], dq)))
+    >>> ref = quat.cumulative_product([1, 0, 0, 0], dq, compiled=False)   # the numpy scan
+    >>> bool(np.array_equal(cumulative_product([1, 0, 0, 0], dq), ref))
     True
     """
     d = np.asarray(increments, dtype=float)

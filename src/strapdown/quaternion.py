@@ -326,7 +326,8 @@ def _prefix(c):
 
 
 def cumulative_product(
-    q0: np.ndarray, increments: np.ndarray, out: np.ndarray | None = None, include_first: bool = True
+    q0: np.ndarray, increments: np.ndarray, out: np.ndarray | None = None, include_first: bool = True,
+    *, compiled: bool | None = None,
 ) -> np.ndarray:
     """Orientation history ``q_k = q₀ ⊗ Δq₀ ⊗ Δq₁ ⊗ … ⊗ Δq_{k−1}``.
 
@@ -344,6 +345,9 @@ def cumulative_product(
         Array to write into (saves a copy of the result).
     include_first : bool
         False drops ``q_0`` (the result then has N−1 rows).
+    compiled : bool, optional
+        Use the numba build of the same scan (:mod:`strapdown.compiled`, identical
+        bits); None decides by :func:`strapdown.compiled.wanted`.
 
     Returns
     -------
@@ -356,8 +360,12 @@ def cumulative_product(
     >>> np.round(cumulative_product([1, 0, 0, 0], dq)[-1], 12) + 0.0   # 4 × 45° about z (+ 0.0: no −0)
     array([0., 0., 0., 1.])
     """
-    q0 = np.asarray(q0, dtype=float)
     d = np.asarray(increments, dtype=float)
+    from . import compiled as _compiled  # late: it imports this module
+
+    if _compiled.wanted(d.shape[0] + 1) if compiled is None else compiled:
+        return _compiled.cumulative_product(q0, d, out=out, include_first=include_first)
+    q0 = np.asarray(q0, dtype=float)
     comps = [np.concatenate([[q0[i]], d[:, i]]) for i in range(4)]
     cols = _prefix(tuple(np.ascontiguousarray(x) for x in comps))
     k = 0 if include_first else 1

@@ -139,8 +139,8 @@ class _Pipeline:
             rates = attitude.BodyRates(tt, w, al, self.from_alpha)
             dq = attitude.increments(rates, self.method)[s - a : e - a]
             start = self.q0 if i == 0 else _IDENTITY
-            product = compiled.cumulative_product if self.compiled else quat.cumulative_product
-            product(start, dq, out=self.quaternion[o : e + 1], include_first=(i == 0))
+            quat.cumulative_product(start, dq, out=self.quaternion[o : e + 1], include_first=(i == 0),
+                                    compiled=self.compiled)
             self.tick(i, 2, c0)
 
     def chain_attitude(self) -> None:
