@@ -24,7 +24,7 @@ import numpy as np
 
 from . import quaternion as quat
 
-__all__ = ["reference_errors", "reference_on", "REFERENCE_COLUMNS"]
+__all__ = ["reference_errors", "reference_on", "align_reference", "REFERENCE_COLUMNS"]
 
 REFERENCE_COLUMNS = ("ref_samples", "ref_attitude_error_max_deg", "ref_attitude_error_rms_deg",
                      "ref_position_error_max_m", "ref_position_error_rms_m")
@@ -70,6 +70,31 @@ def reference_on(ref: Any, t: np.ndarray) -> tuple[np.ndarray | None, np.ndarray
     return q, p
 
 
+def align_reference(q_ref: np.ndarray | None, p_ref: np.ndarray | None, q_rec: np.ndarray,
+                    p_rec: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Express a reference in the reconstruction's frame, matched at the first sample where it is finite.
+
+    ``A = q_rec[i₀] ⊗ q_ref[i₀]⁻¹``; ``q' = A ⊗ q_ref``, ``p' = A (p_ref − p_ref[i₀]) A⁻¹ + p_rec[i₀]``
+    (a measured reference lives in its own lab frame; the integration starts
+    from the given initial state).  Without a reference quaternion only the
+    position offset is matched.
+    """
+    a = np.array([1.0, 0.0, 0.0, 0.0])
+    if q_ref is not None:
+        ok = np.flatnonzero(np.all(np.isfinite(q_ref), axis=1))
+        if ok.size:
+            i0 = int(ok[0])
+            a = quat.multiply(quat.normalize(q_rec[i0]), quat.conjugate(quat.normalize(q_ref[i0])))
+            n = np.linalg.norm(q_ref, axis=1, keepdims=True)  # NaN rows (occlusion) stay NaN
+            q_ref = quat.multiply(np.broadcast_to(a, q_ref.shape), q_ref / n)
+    if p_ref is not None:
+        ok = np.flatnonzero(np.all(np.isfinite(p_ref), axis=1))
+        if ok.size:
+            i0 = int(ok[0])
+            p_ref = quat.rotate(np.broadcast_to(a, (len(p_ref), 4)), p_ref - p_ref[i0]) + p_rec[i0]
+    return q_ref, p_ref
+
+
 def reference_errors(rec: Any, ref: Any) -> dict[str, Any]:
     """Attitude and position error of ``rec`` against reference ``ref``: max and RMS, with the samples compared.
 
@@ -98,27 +123,20 @@ def reference_errors(rec: Any, ref: Any) -> dict[str, Any]:
     (True, True, None)
     """
     out: dict[str, Any] = dict.fromkeys(REFERENCE_COLUMNS)
-    t = np.asarray(rec.time, float)
-    q_ref, p_ref = reference_on(ref, t)
-    a = np.array([1.0, 0.0, 0.0, 0.0])
-    have = np.zeros(len(t), bool)
+    q_ref, p_ref = align_reference(*reference_on(ref, rec.time), rec.quaternion, rec.position)
+    have = np.zeros(rec.n, bool)
     if q_ref is not None:
         okq = np.all(np.isfinite(q_ref), axis=1)
         have |= okq
         if okq.any():
-            i0 = int(np.flatnonzero(okq)[0])
-            a = quat.multiply(quat.normalize(rec.quaternion[i0]), quat.conjugate(quat.normalize(q_ref[i0])))
-            qa = quat.multiply(np.broadcast_to(a, (int(okq.sum()), 4)), quat.normalize(q_ref[okq]))
-            th = np.degrees(quat.angle_between(quat.normalize(rec.quaternion[okq]), qa))
+            th = np.degrees(quat.angle_between(quat.normalize(rec.quaternion[okq]), q_ref[okq]))
             out["ref_attitude_error_max_deg"] = float(th.max())
             out["ref_attitude_error_rms_deg"] = float(np.sqrt(np.mean(th**2)))
     if p_ref is not None:
         okp = np.all(np.isfinite(p_ref), axis=1)
         have |= okp
         if okp.any():
-            i0 = int(np.flatnonzero(okp)[0])
-            pa = quat.rotate(np.broadcast_to(a, (int(okp.sum()), 4)), p_ref[okp] - p_ref[i0]) + rec.position[i0]
-            d = np.linalg.norm(rec.position[okp] - pa, axis=1)
+            d = np.linalg.norm(rec.position[okp] - p_ref[okp], axis=1)
             out["ref_position_error_max_m"] = float(d.max())
             out["ref_position_error_rms_m"] = float(np.sqrt(np.mean(d**2)))
     out["ref_samples"] = int(have.sum())

@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import quaternion as quat
 from ..constants import DEFAULT_GRAVITY, METHODS, STANDARD_GRAVITY  # re-exported for the panel
+from ..reference_error import align_reference  # re-exported: the viewers and the batch summary match alike
 from ..trial import InputError
 from . import scene
 
@@ -355,31 +356,6 @@ def reference_from_columns(loaded: Any) -> Reference | None:
             names = [k for k in qn + pn if k in cols]
             return Reference(np.asarray(loaded.trial.time, float), q, p, ", ".join(names))
     return None
-
-
-def align_reference(q_ref: np.ndarray | None, p_ref: np.ndarray | None, q_rec: np.ndarray,
-                    p_rec: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Express a reference in the reconstruction's frame, matched at the first sample where it is finite.
-
-    ``A = q_rec[i₀] ⊗ q_ref[i₀]⁻¹``; ``q' = A ⊗ q_ref``, ``p' = A (p_ref − p_ref[i₀]) A⁻¹ + p_rec[i₀]``
-    (a measured reference lives in its own lab frame; the integration starts
-    from the given initial state).  Without a reference quaternion only the
-    position offset is matched.
-    """
-    a = np.array([1.0, 0.0, 0.0, 0.0])
-    if q_ref is not None:
-        ok = np.flatnonzero(np.all(np.isfinite(q_ref), axis=1))
-        if ok.size:
-            i0 = int(ok[0])
-            a = quat.multiply(quat.normalize(q_rec[i0]), quat.conjugate(quat.normalize(q_ref[i0])))
-            n = np.linalg.norm(q_ref, axis=1, keepdims=True)  # NaN rows (occlusion) stay NaN
-            q_ref = quat.multiply(np.broadcast_to(a, q_ref.shape), q_ref / n)
-    if p_ref is not None:
-        ok = np.flatnonzero(np.all(np.isfinite(p_ref), axis=1))
-        if ok.size:
-            i0 = int(ok[0])
-            p_ref = quat.rotate(np.broadcast_to(a, (len(p_ref), 4)), p_ref - p_ref[i0]) + p_rec[i0]
-    return q_ref, p_ref
 
 
 class Model:
