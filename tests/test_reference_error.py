@@ -39,7 +39,9 @@ def _csv(path, n=201, rate=100.0):
 
 def test_summary_error_against_hand_written_reference(tmp_path):
     t = _csv(tmp_path / "turn.csv")
-    row = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), ["--v0", f"{V} 0 0"])
+    # The sensor starts away from the origin: the reference is moved to its start, so the error stays B·t.
+    opts = ["--v0", f"{V} 0 0", "--p0", "1 -2 0.5"]
+    row = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), opts)
     assert row["status"] == "ok", row["error"]
     assert row["ref_samples"] == len(t) == 191
     assert row["ref_source"].startswith("reference: ref_q")
@@ -47,7 +49,7 @@ def test_summary_error_against_hand_written_reference(tmp_path):
     assert row["ref_attitude_error_rms_deg"] == pytest.approx(math.degrees(C * math.sqrt(np.mean(t**2))), abs=1e-9)
     assert row["ref_position_error_max_m"] == pytest.approx(B * 2.0, abs=1e-9)
     assert row["ref_position_error_rms_m"] == pytest.approx(B * math.sqrt(np.mean(t**2)), abs=1e-9)
-    again = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), ["--v0", f"{V} 0 0"])
+    again = batch.process_trial(str(tmp_path / "turn.csv"), "turn", str(tmp_path / "out"), opts)
     assert again["status"] == "skipped"  # up to date: the row comes back from the manifest, errors included
     assert {k: again[k] for k in row if k.startswith("ref_")} == {k: row[k] for k in row if k.startswith("ref_")}
     table = batch.summary_table([row])
