@@ -37,12 +37,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .constants import STANDARD_GRAVITY
 from .trial import InputError, Trial
 
-__all__ = ["NoiseModel", "parse_noise", "allan_deviation", "from_rest", "propagate", "propagate_arrays", "Envelope", "CONSUMER"]
+__all__ = ["NoiseModel", "parse_noise", "allan_deviation", "from_rest", "propagate", "propagate_arrays", "Envelope", "CONSUMER", "KEYS"]
 
 _DEG = math.pi / 180.0
-_G = 9.80665
+_G = STANDARD_GRAVITY  # for mg and ug
 # unit string (spaces removed, lower case) → (kind, factor to SI)
 _UNITS: dict[str, tuple[str, float]] = {}
 
@@ -90,6 +91,8 @@ _KIND = {
     "gyro_bias_walk": ("gyro_walk", "rad/s^2/sqrt(Hz)"),
     "accel_bias_walk": ("accel_walk", "m/s^3/sqrt(Hz)"),
 }
+#: The keys of ``noise={...}`` (and of the CLI's ``--noise``), in NoiseModel field order.
+KEYS = tuple(_KIND)
 # Plausibility limits in SI: a value above these is almost surely in another unit.
 _LIMIT = {"gyro_noise": 0.1, "accel_noise": 1.0, "gyro_bias": 1.0, "accel_bias": 2.0,
           "gyro_bias_walk": 0.1, "accel_bias_walk": 1.0}

@@ -11,6 +11,7 @@ import numpy as np
 from ..constants import METHODS
 from ..euler import SEQUENCES
 from ..io import write
+from ..noise import KEYS as NOISE_KEYS  # --noise takes the keys of noise={...}
 from ..reconstruct import DEFAULT_GRAVITY, reconstruct
 from ..trial import InitialState, InputError
 from .common import add_input_options, load_input, progress_factory, read_options, summary
@@ -61,10 +62,6 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--noise", action="append", default=None, metavar="KEY=VALUE[,KEY=VALUE]",
                    help="sensor noise for the 1-sigma envelopes, SI or with a unit (repeatable), e.g. "
                    "'gyro_noise=0.3 deg/sqrt(h),accel_bias=1 mg'; keys: " + ", ".join(NOISE_KEYS))
-
-
-#: Keys of ``--noise`` (the fields of :class:`strapdown.noise.NoiseModel`).
-NOISE_KEYS = ("gyro_noise", "accel_noise", "gyro_bias", "accel_bias", "gyro_bias_walk", "accel_bias_walk")
 
 
 def parse_noise_option(values: list[str] | None) -> dict[str, str] | None:
