@@ -46,6 +46,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import quaternion as quat
+from .constants import STANDARD_GRAVITY
 from .noise import CONSUMER, Envelope, NoiseModel, from_rest, parse_noise
 from .trial import InitialState, InputError, Trial
 
@@ -92,7 +93,7 @@ def _moving_mean(x: np.ndarray, w: int) -> np.ndarray:
 
 def stance_statistic(
     trial: Trial,
-    gravity_m_s2: float = 9.80665,
+    gravity_m_s2: float = STANDARD_GRAVITY,
     window_s: float = STANCE_WINDOW_S,
     gyro_threshold_rad_s: float = STANCE_GYRO_RAD_S,
     accel_threshold_m_s2: float = STANCE_ACCEL_M_S2,
@@ -128,7 +129,7 @@ def stance_statistic(
     return mw / gyro_threshold_rad_s**2 + dev / accel_threshold_m_s2**2
 
 
-def detect_stance(trial: Trial, gravity_m_s2: float = 9.80665, **options: float) -> np.ndarray:
+def detect_stance(trial: Trial, gravity_m_s2: float = STANDARD_GRAVITY, **options: float) -> np.ndarray:
     """Stance samples, (N,) bool: ``stance_statistic(trial, ...) ≤ 1``.
 
     Options: ``window_s`` (default 0.05 s), ``gyro_threshold_rad_s`` (0.6 rad/s),

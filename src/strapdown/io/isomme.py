@@ -37,12 +37,13 @@ from typing import Any
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
 from ..trial import ACCEL_KINDS, InitialState, InputError, Trial
 from . import Loaded
 
 __all__ = ["read_isomme", "info_isomme", "format_info", "write_isomme", "write_isomme_trial", "UNITS"]
 
-G0 = 9.80665
+G0 = STANDARD_GRAVITY
 #: normalised unit → (physical dimension, factor to SI)
 UNITS: dict[str, tuple[str, float]] = {
     "g": ("AC", G0), "m/s^2": ("AC", 1.0), "m/s2": ("AC", 1.0), "m/s²": ("AC", 1.0), "mm/s^2": ("AC", 1e-3),

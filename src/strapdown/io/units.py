@@ -19,12 +19,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..constants import STANDARD_GRAVITY
 from ..trial import InputError
 
 __all__ = ["UNITS", "SI", "G0", "unit_key", "parse_units", "factor", "check_plausible",
            "GYRO_PEAK_RAD_S"]
 
-G0 = 9.80665
+G0 = STANDARD_GRAVITY
 _DEG = np.pi / 180
 #: unit string (normalised by :func:`unit_key`) → (quantity, factor to SI)
 UNITS: dict[str, tuple[str, float]] = {
