@@ -251,7 +251,7 @@ def _density_from_adev(tau: np.ndarray, adev: np.ndarray) -> float:
 def from_rest(
     trial: Trial,
     window: tuple[float, float] | None = None,
-    gravity_m_s2: float = 9.80665,
+    gravity_m_s2: float = STANDARD_GRAVITY,
     default: NoiseModel = CONSUMER,
 ) -> NoiseModel:
     """Noise densities estimated by Allan deviation over a rest segment.

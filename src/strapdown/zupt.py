@@ -805,7 +805,7 @@ def reconstruct_zupt(
     if level_walking and not (float(level_sigma) > 0.0):
         raise InputError(f"level_sigma must be > 0 m, got {level_sigma}")
     g = np.asarray(DEFAULT_GRAVITY if gravity is None else gravity, dtype=float)
-    gn = float(np.linalg.norm(g)) or 9.80665
+    gn = float(np.linalg.norm(g)) or STANDARD_GRAVITY
     initial = InitialState() if initial is None else initial
     if stance is None:
         stance = detect_stance(trial, gn, **dict(stance_options or {}))
@@ -1006,7 +1006,7 @@ def _default_envelope_warning(rec) -> list[str]:
     from .aids import detect_rest
     from .noise import propagate_arrays
 
-    model, gn = CONSUMER, float(np.linalg.norm(rec.gravity)) or 9.80665
+    model, gn = CONSUMER, float(np.linalg.norm(rec.gravity)) or STANDARD_GRAVITY
     try:
         model = from_rest(rec.trial, detect_rest(rec.trial, gn), gn, CONSUMER)
     except InputError:
