@@ -303,7 +303,7 @@ class GhostClientView(ClientView):
 
     def render(self, force: bool = False) -> None:
         """As :meth:`ClientView.render`, with the ghost's pose in the same atomic batch (its panel line as throttled)."""
-        with self.client.atomic():
+        with self.lock, self.client.atomic():  # the tab lock first, as in every other path that renders
             before = self._last_panel
             super().render(force)
             if self.ghost_nodes is not None and self.ghost_track is not None:

@@ -376,13 +376,15 @@ class ClientView:
 
     def seek(self, t: float) -> None:
         """Show the sample at or before time ``t`` (s)."""
-        self.pb.seek(t)
-        self.render(force=True)
+        with self.lock:
+            self.pb.seek(t)
+            self.render(force=True)
 
     def seek_index(self, k: int) -> None:
         """Show sample ``k`` exactly (0-based)."""
-        self.pb.seek_index(k)
-        self.render(force=True)
+        with self.lock:
+            self.pb.seek_index(k)
+            self.render(force=True)
 
     def tick(self, dt_wall: float) -> bool:
         """Advance playback by ``dt_wall`` seconds of wall time × speed; return True if a frame went out."""
@@ -398,34 +400,36 @@ class ClientView:
     # ------------------------------------------------------------------ rendering
     def render(self, force: bool = False) -> None:
         """Send the current frame: poses, readout and (throttled) panels, in one atomic batch."""
-        res = self.result
-        k = self.pb.k
-        now = time.monotonic()
-        sandbox = self.mode == "Sandbox"
-        with self.client.atomic():
-            self.nodes.update(k, gimbal=not sandbox)
-            if sandbox:
-                self.nodes.set_gimbal(self.sandbox)
-            if self.follow:
-                pos, look = vs.follow_camera(res.position[k], res.layout.body if res.layout else 1.0)
-                self._set_camera(pos, look)
-            # Programmatic slider moves fire on_update with client=None: ignored there.
-            self.slider.value = float(res.time[k])
-            self.readout.content = (
-                f"t = **{res.time[k] - self.pb.t0:.4f} s** of {self.pb.t1 - self.pb.t0:.3f} s · "
-                f"sample {k:,} of 0…{len(res.time) - 1:,}" + (" · ▶ playing" if self.pb.playing else "")
-            )
-            if force or now - self._last_panel >= 1.0 / PANEL_HZ:
-                self._last_panel = now
-                self.numbers.content = self._numbers_html(k)
-                self.gimbal_md.content = self._gimbal_text(k)
+        # Under the tab lock: a caller thread (seek) and the GUI callbacks must not build charts at once.
+        with self.lock:
+            res = self.result
+            k = self.pb.k
+            now = time.monotonic()
+            sandbox = self.mode == "Sandbox"
+            with self.client.atomic():
+                self.nodes.update(k, gimbal=not sandbox)
                 if sandbox:
-                    self.sandbox_md.content = self._sandbox_text()
-            if force or now - self._last_plot >= 1.0 / PLOT_HZ:
-                self._last_plot = now
-                for ch in self.charts:
-                    ch.show(res, float(res.time[k]))
-        self.frames += 1
+                    self.nodes.set_gimbal(self.sandbox)
+                if self.follow:
+                    pos, look = vs.follow_camera(res.position[k], res.layout.body if res.layout else 1.0)
+                    self._set_camera(pos, look)
+                # Programmatic slider moves fire on_update with client=None: ignored there.
+                self.slider.value = float(res.time[k])
+                self.readout.content = (
+                    f"t = **{res.time[k] - self.pb.t0:.4f} s** of {self.pb.t1 - self.pb.t0:.3f} s · "
+                    f"sample {k:,} of 0…{len(res.time) - 1:,}" + (" · ▶ playing" if self.pb.playing else "")
+                )
+                if force or now - self._last_panel >= 1.0 / PANEL_HZ:
+                    self._last_panel = now
+                    self.numbers.content = self._numbers_html(k)
+                    self.gimbal_md.content = self._gimbal_text(k)
+                    if sandbox:
+                        self.sandbox_md.content = self._sandbox_text()
+                if force or now - self._last_plot >= 1.0 / PLOT_HZ:
+                    self._last_plot = now
+                    for ch in self.charts:
+                        ch.show(res, float(res.time[k]))
+            self.frames += 1
 
     def _show_chart(self, ch: Chart) -> None:
         with self.lock:
