@@ -63,8 +63,7 @@ def _nanmax(a: np.ndarray) -> float:
     return float(fin.max()) if fin.size else float("nan")
 
 
-def _deg(x: float) -> str:
-    return "—" if not np.isfinite(x) else f"{np.degrees(x):.3g}°"
+_deg = vs.degrees_text
 
 
 class ClientView:

@@ -25,6 +25,7 @@ from . import scene
 __all__ = [
     "SPEEDS", "STEPS", "Playback", "CameraFit", "fit_camera", "follow_camera", "DriftReport", "drift_report",
     "injury_text", "banner_text", "ellipsoid_at", "stance_points", "lost_axis", "axis_name", "continuous_triple", "turn_body", "ChartScale", "chart_scale", "project", "nice",
+    "degrees_text",
 ]
 
 SPEEDS = (0.01, 0.03, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
@@ -165,6 +166,15 @@ class CameraFit:
     cell: float
     section: float
     fade: float
+
+
+def degrees_text(x: float) -> str:
+    """An angle in rad as the viewer writes it: ``"28.6°"`` (3 significant digits), ``"—"`` when not finite.
+
+    >>> degrees_text(0.5), degrees_text(float("nan"))
+    ('28.6°', '—')
+    """
+    return "—" if not np.isfinite(x) else f"{np.degrees(x):.3g}°"
 
 
 def nice(x: float) -> float:
