@@ -16,7 +16,7 @@ import numpy as np
 from . import scene
 from .viser_model import Result
 from .uncertainty_display import exaggeration
-from .viser_state import CameraFit, ellipsoid_at, fit_camera, nice, stance_points
+from .viser_state import CameraFit, degrees_text, ellipsoid_at, fit_camera, nice, stance_points
 
 __all__ = ["SceneNodes", "sigma_label", "body_mesh", "add_shared_scene", "scene_fit", "legend_html", "LEGEND"]
 
@@ -176,7 +176,8 @@ class SceneNodes:
         self.classroom = scene_api.add_frame(f"{prefix}/classroom", show_axes=False)
         c = f"{prefix}/classroom"
         self.gimbal_root = scene_api.add_frame(f"{c}/gimbal", show_axes=False, position=tuple(o))
-        scene_api.add_label(f"{c}/gimbal/label", "gimbal (Euler angles)", position=(0, 0, 1.35 * R))
+        # High enough that its text, which runs to the right, clears the quaternion body's label beside it.
+        scene_api.add_label(f"{c}/gimbal/label", "gimbal (Euler angles)", position=(0, 0, 1.9 * R))
         self._rings: list[Any] = []
         self._seq: str | None = None
         s_ = L.spacing
@@ -385,7 +386,9 @@ class SceneNodes:
         if res.euler is not None:
             self.euler_body.wxyz = scene.unit_wxyz(res.euler.quaternion[k])
             err = res.euler_error[k] if res.euler_error is not None else np.nan
-            self.euler_label.text = f"Euler-integrated body: {np.degrees(err):.3g}° off"
+            # A measured reference can be missing (occluded, or not yet started): say so, not "nan° off".
+            self.euler_label.text = (f"Euler-integrated body: {degrees_text(err)} off" if np.isfinite(err)
+                                     else "Euler-integrated body: no reference at this sample")
         if res.truth_q is not None and np.all(np.isfinite(res.truth_q[k])):
             tq = scene.unit_wxyz(res.truth_q[k])
             for n in self.truth_nodes:
